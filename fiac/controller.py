@@ -1,0 +1,290 @@
+"""The FIAC controller, Eqs. (12)-(33), in the two formulations of the spec.
+
+``paper`` (formulation 1) implements the paper's equations exactly. Because s2 of (12) depends
+only on x2 and its band, the virtual control x2c (16), the integral s0 and the observer
+estimate d̂1 (17) never reach u in this formulation.
+
+``corrected`` (formulation 2, the default) keeps stage 1 and every other part and makes stage 2
+track the virtual control in the transformed coordinates: x2c is clipped into the band of x2
+shrunk by the margin m, filtered by τ·x2f' = x2c_sat - x2f (dynamic surface control), and
+z2 = T2(x2) - T2(x2f) takes the place of s2 in (31)-(33), with the cross term -μ1·s1·q/μ2
+that cancels μ1·q·z2 in ṡ1. See ``shared/spec/fiac-spec.md`` and the README's notes.
+
+:class:`FIACController` is a sampled component: initialise at t0 from the measurement, then
+step over [t, t + h] given the measurement at t + h. Its own states (s0, the observer state,
+r, ε̂_v, ϑ̂, x2f and the 81 weights Θ̂) are integrated by explicit Euler with the rates of the
+last evaluation (the measurement held from the previous communication point), on substeps no
+longer than ``controller_step_max``; u(t + h) is then evaluated from the new states and the new
+measurement. Standard library only (shipped inside the FMUs).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+
+from fiac.bounds import bands
+from fiac.dynamic_signal import dynamic_signal_rate, phi_rho, rho
+from fiac.errors import FiacError, NonFiniteInput
+from fiac.observer import disturbance_estimate, initial_observer_state, observer_state_rate
+from fiac.parameters import CONTROLLER, check_tunable, resolve
+from fiac.plant import nominal_dynamics
+from fiac.rbfnn import NODES, BiasRBFNN
+from fiac.transformation import (
+    band_rate,
+    band_rate_over_mu,
+    checked_angle,
+    difference_and_slope,
+    mu,
+)
+
+PAPER = 1
+CORRECTED = 2
+
+#: Names of the scalar controller states, in the order of :meth:`FIACController.get_state`.
+SCALAR_STATES = ("s0", "observer_state", "r", "epsv_hat", "vartheta_hat", "x2f")
+
+
+class FIACController:
+    """The FIAC controller as a stepping component (see the module docstring).
+
+    After :meth:`initialize` or :meth:`step` the attributes named like the controller outputs
+    of :data:`fiac.parameters.SIGNALS` (``u``, ``x_d``, ``s1``, ``x2c``, ...) hold their values
+    at the current time. A step that raises leaves the controller as it was before the step.
+    """
+
+    def __init__(self, values: Mapping[str, object] | None = None) -> None:
+        self.parameters = resolve(CONTROLLER, values)
+        self._apply_parameters()
+        self.time = 0.0
+        self.x1_held = 0.0
+        self.x2_held = 0.0
+        self.s0 = self.observer_state = self.r = 0.0
+        self.epsv_hat = self.vartheta_hat = self.x2f = 0.0
+        self.theta_hat = [0.0] * NODES
+        self._rates = [0.0] * len(SCALAR_STATES)
+        self._theta_drive = 0.0
+        self.u = self.u_c = self.x_d = 0.0
+        self.b1_lower = self.b1_upper = self.b2_lower = self.b2_upper = 0.0
+        self.s1 = self.s2 = self.x2c = self.d1_hat = self.theta_hat_norm = 0.0
+        self.initialized = False
+
+    # -- parameters -------------------------------------------------------------------------
+
+    def _apply_parameters(self) -> None:
+        """Copy the parameter values into attributes read by the hot path."""
+        p = self.parameters
+        self.formulation = int(p["formulation"])
+        self.network = BiasRBFNN(float(p["rbf_width"]), float(p["rbf_bias"]))
+        for name in ("k0", "k1", "k2", "observer_gain", "B_nominal", "alpha", "eps_u",
+                     "eps_rho", "gamma_r", "gamma0", "lambda_eps", "lambda_theta",
+                     "lambda_vartheta", "gamma_theta", "gamma_vartheta", "saturation_margin",
+                     "filter_tau", "controller_step_max"):
+            setattr(self, name, float(p[name]))
+        for name in ("use_rbfnn", "use_robust_input", "use_observer", "use_phi_rho",
+                     "use_conditional_integration"):
+            setattr(self, name, bool(p[name]))
+
+    def set_parameter(self, name: str, value: object) -> None:
+        """Change a tunable parameter during a run; it applies from the next evaluation."""
+        values = dict(self.parameters)
+        values[name] = value
+        resolved = resolve(CONTROLLER, values)
+        check_tunable(name, resolved[name], self.parameters[name])
+        self.parameters = resolved
+        self._apply_parameters()
+
+    # -- stepping ---------------------------------------------------------------------------
+
+    def initialize(self, t0: float, x1: float, x2: float) -> float:
+        """Set the initial states at ``t0`` from the measurement (x1, x2); return u(t0).
+
+        Raises ConstraintViolation if the measurement is outside its band (Assumption 5).
+        """
+        _check_finite(t0, x1, x2)
+        self.time = t0
+        self.x1_held, self.x2_held = x1, x2
+        self.s0 = 0.0
+        self.observer_state = initial_observer_state(self.observer_gain, x1)  # d̂1(0) = 0
+        self.r = float(self.parameters["r_start"])
+        self.epsv_hat = 0.0
+        self.vartheta_hat = float(self.parameters["vartheta_start"])
+        self.theta_hat = [0.0] * NODES
+        # x2f(t0) = x2c_sat(t0), set by the first evaluation (x2f is unused by the paper's law)
+        self.x2f = math.nan if self.formulation == CORRECTED else 0.0
+        self._evaluate(t0, x1, x2)
+        self.initialized = True
+        return self.u
+
+    def step(self, t: float, h: float, x1: float, x2: float) -> float:
+        """Integrate the controller states over [t, t + h]; return u(t + h).
+
+        (x1, x2) is the measurement at t + h. Raises NonFiniteInput, ConstraintViolation (a
+        state at or beyond its band) or FiacError; the controller is then left unchanged.
+        """
+        if not self.initialized:
+            raise FiacError("the controller must be initialised before it is stepped")
+        _check_finite(t + h, x1, x2)
+        snapshot = self.get_state()
+        try:
+            n = max(1, math.ceil(h / self.controller_step_max - 1e-9))
+            dt = h / n
+            x1_start, x2_start = self.x1_held, self.x2_held
+            for i in range(n):
+                if i:
+                    fraction = i / n
+                    self._evaluate(t + i * dt, x1_start + fraction * (x1 - x1_start),
+                                   x2_start + fraction * (x2 - x2_start))
+                self._euler(dt)
+            self.time = t + h
+            self.x1_held, self.x2_held = x1, x2
+            self._evaluate(t + h, x1, x2)
+        except FiacError:
+            self.set_state(snapshot)
+            raise
+        except (ArithmeticError, ValueError) as error:
+            self.set_state(snapshot)
+            raise FiacError(f"t = {t + h:.6g} s: numerical failure in the controller step "
+                            f"({error})") from error
+        return self.u
+
+    def _euler(self, dt: float) -> None:
+        """One explicit Euler step of every controller state with the cached rates."""
+        rates = self._rates
+        self.s0 += dt * rates[0]
+        self.observer_state += dt * rates[1]
+        self.r += dt * rates[2]
+        self.epsv_hat += dt * rates[3]
+        self.vartheta_hat += dt * rates[4]
+        self.x2f += dt * rates[5]
+        if self.use_rbfnn:
+            # Θ̂' = Γ_Θ·Φ·z - Γ_Θ·λ_Θ·Θ̂   (33)
+            decay = 1.0 - dt * self.gamma_theta * self.lambda_theta
+            drive = dt * self.gamma_theta * self._theta_drive
+            activations = self.network.activations
+            self.theta_hat = [decay * w + drive * phi
+                              for w, phi in zip(self.theta_hat, activations, strict=True)]
+
+    def _evaluate(self, t: float, x1: float, x2: float) -> None:
+        """Outputs and state rates at time t from the measurement and the current states."""
+        band = bands(t)
+        lo1, hi1, lo2, hi2 = band.b1_lower, band.b1_upper, band.b2_lower, band.b2_upper
+        theta1 = checked_angle(t, "x1", x1, lo1, hi1)
+        theta2 = checked_angle(t, "x2", x2, lo2, hi2)
+        s1 = math.tan(theta1)  # (12)
+        mu1 = mu(s1, lo1, hi1)
+        s2 = math.tan(theta2)  # (12)
+        mu2 = mu(s2, lo2, hi2)
+        gain = self.observer_gain
+        d1_hat = disturbance_estimate(self.observer_state, gain, x1) if self.use_observer else 0.0
+        # (16) with L1 = L1^x + μ1·x_d' (the x_d' terms cancel)
+        x2c = ((-self.k0 * self.s0 - self.k1 * s1) / mu1
+               - band_rate_over_mu(x1, lo1, hi1, band.b1_lower_rate, band.b1_upper_rate) - d1_hat)
+        s0_rate = s1  # (16): s0 = ∫ s1 dt
+        # x2c' - μ2⁻¹·L2 of (31) equals -L2^x/μ2 (the x2c' inside L2 cancels)
+        band_term = -band_rate_over_mu(x2, lo2, hi2, band.b2_lower_rate, band.b2_upper_rate)
+        if self.formulation == PAPER:
+            z = s2
+            feedback = -self.k2 * s2
+            cross = -mu1 * s1
+            x2f_rate = 0.0
+        else:
+            width = hi2 - lo2
+            margin = self.saturation_margin * width
+            x2c_sat = min(max(x2c, lo2 + margin), hi2 - margin)
+            if self.use_conditional_integration and (x2c - x2c_sat) * s1 < 0.0:
+                s0_rate = 0.0  # hold s0 while x2c is clipped and s1 pushes it further out
+            if math.isnan(self.x2f):
+                self.x2f = x2c_sat  # x2f(t0) = x2c_sat(t0)
+            x2f = self.x2f
+            x2f_rate = (x2c_sat - x2f) / self.filter_tau  # τ·x2f' = x2c_sat - x2f
+            theta_f = checked_angle(t, "x2f", x2f, lo2, hi2)
+            z, q = difference_and_slope(theta2, theta_f, x2, x2f, lo2, hi2)  # z2, q
+            mu2f = mu(math.tan(theta_f), lo2, hi2)
+            lf = band_rate(x2f, math.tan(theta_f), lo2, hi2, band.b2_lower_rate,
+                           band.b2_upper_rate)
+            feedback = -self.k2 * z / mu2
+            band_term += (mu2f * x2f_rate + lf) / mu2
+            cross = -mu1 * s1 * q / mu2
+        rho_value = rho(x1, x2)
+        if self.use_rbfnn:
+            activations = self.network.evaluate(x1, x2, z, self.r)  # (8), (9)
+            network_term = sum([w * a for w, a in zip(self.theta_hat, activations, strict=False)])
+        else:
+            network_term = 0.0
+        phi = phi_rho(z, rho_value, self.eps_rho, self.gamma_r) if self.use_phi_rho else 0.0
+        tanh_z = math.tanh(z / self.alpha)
+        B = self.B_nominal
+        u_c = (feedback - nominal_dynamics(x1, x2) - network_term - 0.25 * z - phi
+               - self.epsv_hat * tanh_z + band_term + cross) / B  # (31)
+        vartheta = self.vartheta_hat
+        if self.use_robust_input:
+            a = vartheta * B * u_c
+            w = z * a
+            u = -a * (w / math.hypot(w, self.eps_u))  # (32)
+        else:
+            u = u_c
+        if not math.isfinite(u):
+            raise FiacError(f"t = {t:.6g} s: the control is not finite (u_c = {u_c!r})")
+        rates = self._rates
+        rates[0] = s0_rate
+        rates[1] = observer_state_rate(d1_hat, gain, x2) if self.use_observer else 0.0  # (17)
+        rates[2] = dynamic_signal_rate(self.r, self.gamma0, rho_value)  # (62)
+        rates[3] = z * tanh_z - self.lambda_eps * self.epsv_hat  # (33)
+        rates[4] = -self.gamma_vartheta * (z * B * u_c + self.lambda_vartheta * vartheta)  # (33)
+        rates[5] = x2f_rate
+        self._theta_drive = z
+        self.u, self.u_c = u, u_c
+        self.x_d = band.x_d
+        self.b1_lower, self.b1_upper, self.b2_lower, self.b2_upper = lo1, hi1, lo2, hi2
+        self.s1, self.s2, self.x2c, self.d1_hat = s1, z, x2c, d1_hat
+        self.theta_hat_norm = math.sqrt(sum([w * w for w in self.theta_hat]))
+
+    # -- state ------------------------------------------------------------------------------
+
+    def get_state(self) -> list[float]:
+        """The complete state: time, held measurement, scalar states, then the 81 weights."""
+        return [self.time, self.x1_held, self.x2_held, self.s0, self.observer_state, self.r,
+                self.epsv_hat, self.vartheta_hat, self.x2f, *self.theta_hat]
+
+    def set_state(self, state: list[float]) -> None:
+        """Restore a state from :meth:`get_state` (with the parameters in force then).
+
+        The cached rates and the outputs are re-evaluated from it, which reproduces them bit
+        for bit.
+        """
+        values = [float(v) for v in state]
+        (self.time, self.x1_held, self.x2_held, self.s0, self.observer_state, self.r,
+         self.epsv_hat, self.vartheta_hat, self.x2f) = values[:9]
+        self.theta_hat = values[9:]
+        self._evaluate(self.time, self.x1_held, self.x2_held)
+        self.initialized = True
+
+    def state_rates(self) -> list[float]:
+        """d/dt of the states in :meth:`get_state` order without time and held measurement.
+
+        Used by the continuous-time reference. Valid after an evaluation.
+        """
+        if self.use_rbfnn:
+            g, lam, z = self.gamma_theta, self.lambda_theta, self._theta_drive
+            weights = [g * (a * z - lam * w)
+                       for w, a in zip(self.theta_hat, self.network.activations, strict=False)]
+        else:
+            weights = [0.0] * NODES
+        return [*self._rates, *weights]
+
+    def evaluate_at(self, t: float, x1: float, x2: float, states: list[float]) -> float:
+        """Set the states, evaluate at (t, x1, x2) and return u; for the continuous reference."""
+        (self.s0, self.observer_state, self.r, self.epsv_hat, self.vartheta_hat,
+         self.x2f) = states[:6]
+        self.theta_hat = list(states[6:])
+        self.time, self.x1_held, self.x2_held = t, x1, x2
+        self._evaluate(t, x1, x2)
+        return self.u
+
+
+def _check_finite(t: float, x1: float, x2: float) -> None:
+    if not math.isfinite(x1):
+        raise NonFiniteInput(t, "x1", x1)
+    if not math.isfinite(x2):
+        raise NonFiniteInput(t, "x2", x2)
