@@ -1,0 +1,314 @@
+"""Shared fixtures: the FMUs, built once per session, and a small fmpy-based harness for them.
+
+The harness (:class:`Fmu`, :class:`Instance`, :data:`SESSION_LOG`, :func:`closed_loop`, ...)
+is handed to the tests through the ``harness`` fixture. FMI rule kept throughout: after a call
+returned fmi2Fatal nothing else is called on that instance (not even fmi2FreeInstance, which
+can crash pythonfmu's binary then); such instances are simply abandoned.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import subprocess
+import sys
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from ctypes import byref
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pytest
+from fmpy import calloc, extract, free, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import (
+    FMU2Slave,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+)
+from fmpy.logging import addLoggerProxy
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+import build_fmu  # noqa: E402  (needs the repository root on sys.path)
+from fiac.controller import FIACController  # noqa: E402
+from fiac.plant import FIACPlant  # noqa: E402
+
+FATAL = 4
+DISCARD = 2
+_INSTANCE_NUMBERS = itertools.count()
+
+
+@dataclass
+class LogRecorder:
+    """fmi2CallbackFunctions whose logger records ``(status, category, message)``.
+
+    pythonfmu 0.7 sends the messages of every instance to the callbacks of the instance
+    instantiated last in the process, even after that instance was freed (if the host has freed
+    those callbacks by then, the process crashes). So one recorder (:data:`SESSION_LOG`) serves
+    every instance and lives as long as the process. Each FMU message starts with
+    "<model> <instance>: ", which :class:`InstanceLog` filters on.
+    """
+
+    messages: list[tuple[int, str, str]] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        def logger(_env: object, _name: bytes, status: int, category: bytes | None,
+                   message: bytes | None) -> None:
+            self.messages.append((status, (category or b"").decode(),
+                                  (message or b"").decode()))
+
+        self._logger = fmi2CallbackLoggerTYPE(logger)
+        self.callbacks = fmi2CallbackFunctions()
+        self.callbacks.logger = self._logger
+        self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        addLoggerProxy(byref(self.callbacks))
+
+
+SESSION_LOG = LogRecorder()
+
+
+@dataclass
+class InstanceLog:
+    """The messages of one instance in :data:`SESSION_LOG`."""
+
+    prefix: str
+
+    @property
+    def messages(self) -> list[tuple[int, str, str]]:
+        """``(status, category, message)`` of this instance, in order."""
+        return [m for m in SESSION_LOG.messages if m[2].startswith(self.prefix)]
+
+    def text(self, status: int | None = None) -> str:
+        """All messages (of one status), one per line."""
+        return "\n".join(m for s, _, m in self.messages if status is None or s == status)
+
+
+class Instance:
+    """One instantiated FMU with access to variables by name."""
+
+    def __init__(self, fmu: Fmu, name: str) -> None:
+        self.fmu = fmu
+        self.log = InstanceLog(f"{fmu.identifier} {name}: ")
+        self.slave = FMU2Slave(guid=fmu.description.guid, unzipDirectory=fmu.directory,
+                               modelIdentifier=fmu.identifier, instanceName=name)
+        self.slave.instantiate(loggingOn=True, callbacks=SESSION_LOG.callbacks)
+        self.fatal = False
+        self.freed = False
+        self.initialized = False
+
+    def set(self, **values: object) -> None:
+        """Set variables of any type by name."""
+        for name, value in values.items():
+            variable = self.fmu.variables[name]
+            setter = getattr(self.slave, f"set{variable.type}")
+            setter([variable.valueReference], [value])
+
+    def get(self, *names: str) -> list:
+        """Values of the named variables."""
+        result = []
+        for name in names:
+            variable = self.fmu.variables[name]
+            result.append(getattr(self.slave, f"get{variable.type}")([variable.valueReference])[0])
+        return result
+
+    def outputs(self) -> dict[str, float]:
+        """Every output by name."""
+        names = self.fmu.outputs
+        return dict(zip(names, self.get(*names), strict=True))
+
+    def start(self, t0: float = 0.0, **values: object) -> None:
+        """setupExperiment, enterInitializationMode, set ``values``, exitInitializationMode."""
+        self.enter(t0, **values)
+        self.exit()
+
+    def enter(self, t0: float = 0.0, **values: object) -> None:
+        """setupExperiment, enterInitializationMode and set ``values``."""
+        self.slave.setupExperiment(startTime=t0)
+        self.slave.enterInitializationMode()
+        self.set(**values)
+
+    def exit(self) -> None:
+        """exitInitializationMode; a fatal status marks the instance abandoned and re-raises."""
+        self.call(self.slave.exitInitializationMode)
+        self.initialized = True
+
+    def step(self, t: float, h: float) -> int:
+        """doStep; returns the status (0 OK, 2 Discard) instead of raising for a Discard."""
+        try:
+            self.call(self.slave.doStep, t, h)
+        except FMICallException as error:
+            if error.status == DISCARD:
+                return DISCARD
+            raise
+        return 0
+
+    def call(self, function: Callable[..., object], *args: object) -> object:
+        """Call an FMI function; remember a fatal status (after which nothing may be called)."""
+        assert not self.fatal, "FMI call after fmi2Fatal"
+        try:
+            return function(*args)
+        except FMICallException as error:
+            if error.status >= FATAL:
+                self.fatal = True
+            raise
+
+    def free(self) -> None:
+        """terminate (if initialised) and freeInstance, once; never after a fatal status."""
+        assert not self.fatal
+        if not self.freed:
+            self.freed = True
+            if self.initialized:
+                self.slave.terminate()
+            self.slave.freeInstance()
+
+
+class Fmu:
+    """One FMU, extracted once."""
+
+    def __init__(self, path: Path, directory: Path) -> None:
+        self.path = path
+        self.directory = str(extract(str(path), str(directory)))
+        self.description = read_model_description(str(path))
+        self.identifier = self.description.coSimulation.modelIdentifier
+        self.variables = {v.name: v for v in self.description.modelVariables}
+        self.outputs = [v.name for v in self.description.modelVariables
+                        if v.causality == "output"]
+
+    def instance(self, name: str = "instance") -> Instance:
+        """A new instance (fmi2Instantiate with logging on, messages to SESSION_LOG)."""
+        return Instance(self, name)
+
+
+def start_loop(plant: Instance, controller: Instance, t0: float = 0.0,
+               plant_values: Mapping[str, object] | None = None,
+               controller_values: Mapping[str, object] | None = None) -> tuple[float, ...]:
+    """Initialise plant and controller (the controller sees the plant's x(t0)); row at t0."""
+    plant.start(t0, **(plant_values or {}))
+    controller.enter(t0, **(controller_values or {}))
+    x1, x2 = plant.get("x1", "x2")
+    controller.set(x1=x1, x2=x2)
+    controller.exit()
+    return (t0, *plant.get("x1", "x2", "zeta"), *controller.get("u"))
+
+
+def run_loop(plant: Instance, controller: Instance, t0: float, sizes: Sequence[float],
+             during: Mapping[int, Mapping[str, object]] | None = None) -> list[tuple[float, ...]]:
+    """Continue the Gauss-Seidel loop plant -> controller from ``t0``: rows (t, x1, x2, zeta, u)
+    after each step of ``sizes``; ``during`` maps a step number to controller values set just
+    before that step."""
+    rows = []
+    t = t0
+    for k, size in enumerate(sizes):
+        controller.set(**(during or {}).get(k, {}))
+        (u,) = controller.get("u")
+        plant.set(u=u)
+        assert plant.step(t, size) == 0
+        x1, x2 = plant.get("x1", "x2")
+        controller.set(x1=x1, x2=x2)
+        assert controller.step(t, size) == 0
+        t += size
+        rows.append((t, *plant.get("x1", "x2", "zeta"), *controller.get("u")))
+    return rows
+
+
+def closed_loop(plant: Instance, controller: Instance, sizes: Sequence[float],
+                t0: float = 0.0, plant_values: Mapping[str, object] | None = None,
+                controller_values: Mapping[str, object] | None = None,
+                during: Mapping[int, Mapping[str, object]] | None = None,
+                ) -> list[tuple[float, ...]]:
+    """:func:`start_loop` then :func:`run_loop`: rows (t, x1, x2, zeta, u) from t0 on."""
+    first = start_loop(plant, controller, t0, plant_values, controller_values)
+    return [first, *run_loop(plant, controller, t0, sizes, during)]
+
+
+def core_closed_loop(sizes: Sequence[float], t0: float = 0.0,
+                     plant_values: Mapping[str, object] | None = None,
+                     controller_values: Mapping[str, object] | None = None,
+                     during: Mapping[int, Mapping[str, object]] | None = None,
+                     ) -> list[tuple[float, ...]]:
+    """The same loop as :func:`closed_loop` on the cores directly (no FMI)."""
+    plant = FIACPlant(plant_values)
+    controller = FIACController(controller_values)
+    plant.initialize(t0)
+    u = controller.initialize(t0, plant.x1, plant.x2)
+    rows = [(t0, plant.x1, plant.x2, plant.zeta, u)]
+    t = t0
+    for k, size in enumerate(sizes):
+        for name, value in (during or {}).get(k, {}).items():
+            controller.set_parameter(name, value)
+        plant.step(t, size, u)
+        u = controller.step(t, size, plant.x1, plant.x2)
+        t += size
+        rows.append((t, plant.x1, plant.x2, plant.zeta, u))
+    return rows
+
+
+def run_fmpy(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
+    """Run fmpy's command line (the ``fmpy`` script next to this interpreter) and wait."""
+    script = Path(sys.executable).with_name("fmpy")
+    command = [str(script)] if script.is_file() else [sys.executable, "-m", "fmpy.cli"]
+    return subprocess.run([*command, *args], capture_output=True, text=True, timeout=120,
+                          cwd=cwd)
+
+
+def all_finite(values: Iterable[float]) -> bool:
+    """True if every value is finite."""
+    return all(math.isfinite(v) for v in values)
+
+
+@pytest.fixture(scope="session")
+def fmu_paths(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    """Both FMUs, built once per session into a temporary directory."""
+    paths = build_fmu.build(tmp_path_factory.mktemp("fmus"))
+    return {fmu: next(p for p in paths if p.stem == script.stem)
+            for fmu, script in build_fmu.SCRIPTS.items()}
+
+
+@pytest.fixture(scope="session")
+def fmus(fmu_paths: dict[str, Path], tmp_path_factory: pytest.TempPathFactory) -> dict[str, Fmu]:
+    """Both FMUs, extracted once: ``fmus["plant"]``, ``fmus["controller"]``."""
+    return {fmu: Fmu(path, tmp_path_factory.mktemp(f"unzip_{fmu}"))
+            for fmu, path in fmu_paths.items()}
+
+
+@pytest.fixture
+def new_instance(fmus: dict[str, Fmu]) -> Iterable[Callable[..., Instance]]:
+    """``new_instance("plant" or "controller", name=...)``: instances freed after the test,
+    except those that ended fatal (abandoned, as FMI requires)."""
+    created: list[Instance] = []
+
+    def make(fmu: str, name: str = "instance") -> Instance:
+        instance = fmus[fmu].instance(f"{fmu}_{name}_{next(_INSTANCE_NUMBERS)}")
+        created.append(instance)
+        return instance
+
+    yield make
+    for instance in created:
+        if not instance.fatal:
+            instance.free()
+
+
+@pytest.fixture(scope="session")
+def harness() -> object:
+    """The harness functions and classes, for the test modules (rather than importing
+    conftest)."""
+
+    class Harness:
+        SESSION_LOG = SESSION_LOG
+        Fmu = Fmu
+        Instance = Instance
+        start_loop = staticmethod(start_loop)
+        run_loop = staticmethod(run_loop)
+        closed_loop = staticmethod(closed_loop)
+        core_closed_loop = staticmethod(core_closed_loop)
+        all_finite = staticmethod(all_finite)
+        run_fmpy = staticmethod(run_fmpy)
+        FATAL = FATAL
+        DISCARD = DISCARD
+
+    return Harness

@@ -1,0 +1,90 @@
+"""The FMUs in a non-Python host: tests/c_host/fmi2_host.c, compiled with gcc and run in its
+own process with the environment of :func:`fiac.hostenv.host_environment`."""
+
+from __future__ import annotations
+
+import csv
+import os
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from fiac.hostenv import format_environment, host_environment, libpython_path
+
+HOST_SOURCE = Path(__file__).parent / "c_host" / "fmi2_host.c"
+STOP_TIME = 2.0
+H = 1e-3
+
+
+@pytest.fixture(scope="module")
+def host(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The compiled C host (the tests are skipped without gcc)."""
+    gcc = shutil.which("gcc")
+    if gcc is None:
+        pytest.skip("gcc is not installed")
+    executable = tmp_path_factory.mktemp("c_host") / "fmi2_host"
+    result = subprocess.run([gcc, "-std=c99", "-Wall", "-Wextra", "-Werror", "-O2",
+                             "-o", str(executable), str(HOST_SOURCE), "-ldl"],
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    return executable
+
+
+def _run(host: Path, fmus: dict, output: Path, env: dict[str, str]) -> subprocess.CompletedProcess:
+    return subprocess.run([str(host), fmus["plant"].directory, fmus["controller"].directory,
+                           str(STOP_TIME), str(H), str(output)],
+                          capture_output=True, text=True, timeout=300, env=env)
+
+
+def test_closed_loop_in_a_c_host_matches_fmpy(host, fmus, new_instance, harness,
+                                              tmp_path) -> None:
+    output = tmp_path / "c_host.csv"
+    env = {**os.environ, **host_environment()}
+    result = _run(host, fmus, output, env)
+    assert result.returncode == 0, result.stdout + result.stderr
+    steps = round(STOP_TIME / H)
+    assert f"{steps} steps" in result.stderr
+    with output.open() as file:
+        rows = [tuple(float(v) for v in row.values()) for row in csv.DictReader(file)]
+    assert len(rows) == steps + 1
+
+    reference = harness.closed_loop(new_instance("plant"), new_instance("controller"),
+                                    [H] * steps)
+    assert len(reference) == len(rows)
+    worst = max(abs(a - b) for row, ref in zip(rows, reference, strict=True)
+                for a, b in zip(row, ref, strict=True))
+    assert worst <= 1e-12, worst
+
+
+def test_c_host_needs_the_environment(host, fmus, tmp_path) -> None:
+    """Without libpython preloaded, pythonfmu's binary cannot be loaded by a C program."""
+    env = {k: v for k, v in os.environ.items() if k not in ("LD_PRELOAD", "PYTHONHOME")}
+    result = _run(host, fmus, tmp_path / "out.csv", env)
+    assert result.returncode != 0
+    assert "dlopen" in result.stderr
+
+
+def test_host_environment() -> None:
+    env = host_environment()
+    assert set(env) == {"LD_PRELOAD", "PYTHONHOME", "PYTHONPATH"}
+    assert Path(env["LD_PRELOAD"]) == libpython_path()
+    assert Path(env["LD_PRELOAD"]).is_file()
+    assert "libpython" in Path(env["LD_PRELOAD"]).name
+    assert Path(env["PYTHONHOME"], "lib").is_dir()
+    assert env["PYTHONPATH"] == ""
+    text = format_environment(env)
+    assert text.splitlines() == [f"export LD_PRELOAD={env['LD_PRELOAD']}",
+                                 f"export PYTHONHOME={env['PYTHONHOME']}",
+                                 "export PYTHONPATH=''"]
+    assert format_environment({"A": "x y"}) == "export A='x y'"
+
+
+def test_host_environment_without_a_shared_libpython(monkeypatch) -> None:
+    import sysconfig
+
+    monkeypatch.setattr(sysconfig, "get_config_var",
+                        lambda name: "libpython3.11.a" if name == "LDLIBRARY" else None)
+    with pytest.raises(RuntimeError, match="--enable-shared"):
+        host_environment()
