@@ -1,0 +1,154 @@
+"""The closed loop in-process: the spec's claims for both formulations, and convergence."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from fiac.analysis import band_margins, max_abs_control, tracking_error
+from fiac.controller import FIACController
+from fiac.simulate import COLUMNS, simulate_continuous, simulate_sampled
+
+
+@pytest.fixture(scope="module")
+def corrected_runs():
+    return {case: simulate_sampled({"disturbance_case": case}) for case in (1, 2, 3)}
+
+
+@pytest.mark.parametrize("case", [1, 2, 3])
+def test_corrected_formulation_holds_both_bands(corrected_runs, case: int):
+    result = corrected_runs[case]
+    assert result.ok, result.message
+    assert result.data["time"][-1] == pytest.approx(20.0)
+    margins = band_margins(result.data)
+    assert margins["x1"] > 0.1 and margins["x2"] > 0.0
+    for name in COLUMNS:
+        assert np.all(np.isfinite(result.data[name])), name
+
+
+@pytest.mark.parametrize("case", [1, 2])
+def test_corrected_formulation_tracks_in_cases_1_and_2(corrected_runs, case: int):
+    """Spec: max |x1 - x_d| on [5, 20] s about 6e-3 (case 1) and 5e-3 (case 2); bound 0.05."""
+    error = tracking_error(corrected_runs[case].data)
+    assert error < 0.05
+    assert error < 0.01  # what we measure: 6.2e-3 and 4.7e-3
+
+
+def test_case_3_is_held_but_limited_by_the_band_of_x2(corrected_runs):
+    """d1 = sin(0.1 t) needs x2 = -1 at x1 = x_d, the edge of band 2: x2c saturates."""
+    data = corrected_runs[3].data
+    assert 0.3 < tracking_error(data) < 0.8
+    late = data["time"] > 10
+    lower_edge = data["b2_lower"][late] + 0.05 * (data["b2_upper"] - data["b2_lower"])[late]
+    assert np.min(data["x2"][late] - lower_edge) < 0.02
+
+
+@pytest.mark.parametrize("case", [1, 2, 3])
+def test_adaptive_parameters_stay_bounded(corrected_runs, case: int):
+    data = corrected_runs[case].data
+    for name, bound in (("epsv_hat", 5.0), ("vartheta_hat", 10.0), ("theta_hat_norm", 10.0),
+                        ("r", 50.0)):
+        assert np.max(np.abs(data[name])) < bound, name
+        # and not drifting at the end: the last 5 s stay within a bounded range
+        tail = data[name][data["time"] > 15]
+        assert np.ptp(tail) < bound / 2, name
+
+
+def test_robust_law_chatters_in_case_3_and_u_c_does_not(corrected_runs):
+    """The spec's period-2 limit cycle: u flips sign every sample once x2 sits at its edge."""
+    data = corrected_runs[3].data
+    late_u = data["u"][data["time"] > 10]
+    flips = np.count_nonzero(np.sign(late_u[1:]) != np.sign(late_u[:-1]))
+    assert flips > 0.5 * len(late_u)
+    nominal = simulate_sampled({"disturbance_case": 3}, {"use_robust_input": False})
+    assert nominal.ok
+    assert max_abs_control(nominal.data, after=1.0) < max_abs_control(corrected_runs[3].data,
+                                                                      after=1.0)
+
+
+@pytest.mark.parametrize(("case", "earliest", "latest"), [(1, 12.0, 16.0), (2, 5.0, 7.0),
+                                                          (3, 3.5, 5.0)])
+def test_paper_formulation_leaves_its_band(case: int, earliest: float, latest: float):
+    """Spec, measured: the band is left at about 14.3, 6.1 and 4.35 s (sampled, RK4)."""
+    result = simulate_sampled({"disturbance_case": case}, {"formulation": 1})
+    assert result.status == "violation"
+    assert earliest < result.violation_time < latest
+    assert "has left its band" in result.message
+    for name in COLUMNS:
+        assert np.all(np.isfinite(result.data[name])), name
+    assert result.data["time"][-1] < result.violation_time
+
+
+def test_paper_control_ignores_the_virtual_control_integral_and_observer():
+    """As written, u does not depend on x2c, s0 or d̂1 (s2 depends on x2 and its band only)."""
+    for formulation, expect_equal in ((1, True), (2, False)):
+        controller = FIACController({"formulation": formulation})
+        controller.initialize(0.0, 2.0, 0.1)
+        for k in range(200):
+            controller.step(k * 1e-3, 1e-3, 2.0 - 1e-3 * k, 0.1 - 1e-3 * k)
+        t, x1, x2 = controller.time, controller.x1_held, controller.x2_held
+        states = controller.get_state()[3:]
+        u = controller.evaluate_at(t, x1, x2, states)
+        x2c = controller.x2c
+        perturbed = list(states)
+        perturbed[0] += 0.3  # s0
+        perturbed[1] += 0.2  # observer state, hence d̂1
+        u_perturbed = controller.evaluate_at(t, x1, x2, perturbed)
+        assert controller.x2c != x2c
+        assert (u_perturbed == u) is expect_equal
+
+
+def test_paper_continuous_reference_leaves_the_band_too():
+    """Spec: in continuous time x1 reaches its upper bound at about 4.5 s in case 3."""
+    result = simulate_continuous({"disturbance_case": 3}, {"formulation": 1}, stop_time=6.0)
+    assert result.status == "violation"
+    assert 4.3 < result.violation_time < 4.7
+
+
+def test_switches_change_the_control_in_both_formulations():
+    base = simulate_sampled({"disturbance_case": 1}, {}, stop_time=2.0)
+    for formulation in (1, 2):
+        runs = {}
+        for switch in ("use_rbfnn", "use_robust_input", "use_observer", "use_phi_rho"):
+            run = simulate_sampled({"disturbance_case": 1},
+                                   {"formulation": formulation, switch: False}, stop_time=2.0)
+            runs[switch] = run.data["u"]
+        reference = simulate_sampled({"disturbance_case": 1}, {"formulation": formulation},
+                                     stop_time=2.0).data["u"]
+        for switch, u in runs.items():
+            if formulation == 1 and switch == "use_observer":
+                assert np.array_equal(u, reference), "d̂1 never reaches u in the paper's law"
+            else:
+                assert not np.array_equal(u[: len(reference)], reference[: len(u)]), switch
+    assert base.ok
+
+
+def test_no_network_means_no_weights():
+    result = simulate_sampled({"disturbance_case": 1}, {"use_rbfnn": False}, stop_time=1.0)
+    assert np.all(result.data["theta_hat_norm"] == 0.0)
+
+
+def test_sampled_loop_converges_to_the_continuous_reference():
+    """The error shrinks roughly in proportion to the step (zero-order hold, Euler)."""
+    reference = simulate_continuous({"disturbance_case": 1})
+    assert reference.ok
+    errors = []
+    for step in (4e-3, 2e-3, 1e-3):
+        sampled = simulate_sampled({"disturbance_case": 1}, step_size=step)
+        ref = reference.data[:: round(step / 1e-3)]
+        errors.append(float(np.max(np.hypot(sampled.data["x1"] - ref["x1"],
+                                            sampled.data["x2"] - ref["x2"]))))
+    for coarse, fine in zip(errors, errors[1:], strict=False):
+        assert 1.5 < coarse / fine < 5.0, errors
+    assert errors[-1] < 0.01
+
+
+def test_variable_step_sizes_and_substeps_agree_with_single_steps():
+    """A 10 ms communication step is 10 internal steps of 1 ms: close to the 1 ms loop."""
+    fine = simulate_sampled({"disturbance_case": 1}, stop_time=5.0, step_size=1e-3)
+    coarse = simulate_sampled({"disturbance_case": 1}, stop_time=5.0, step_size=1e-2)
+    assert coarse.ok
+    assert np.max(np.abs(coarse.data["x1"] - fine.data["x1"][::10])) < 0.05
+    assert math.isclose(coarse.data["time"][-1], 5.0)
