@@ -1,0 +1,128 @@
+"""The recorded experiments behind the README's tables, and the README's generated sections.
+
+``python -m fiac.experiments`` reruns them (in-process, sampled loop at 1 ms, 20 s) and
+rewrites the sections of README.md between ``<!-- BEGIN name -->`` and ``<!-- END name -->``:
+
+* ``rbf``: the choice of the network's width σ and bias b, which the paper does not give;
+* ``notes``: cases 1-3 × {corrected, paper} × {full, no network, no robust law};
+* ``parameters``: the parameter table, generated from :mod:`fiac.parameters`;
+* ``signals``: the FMU inputs and outputs, generated likewise.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import re
+from collections.abc import Callable, Iterable, Mapping
+from pathlib import Path
+
+from fiac.analysis import summary
+from fiac.parameters import FORMULATIONS, PARAMETERS, SIGNALS, markdown_table
+from fiac.simulate import simulate_sampled
+
+README = Path(__file__).resolve().parent.parent / "README.md"
+
+#: The ablations of the notes table: label -> controller settings.
+ABLATIONS: dict[str, dict[str, object]] = {
+    "full": {},
+    "no network": {"use_rbfnn": False},
+    "no robust law": {"use_robust_input": False},
+}
+
+
+def _margin(row: Mapping[str, object], state: str) -> str:
+    """Min margin to a band, or the time the band was left."""
+    if row["status"] == "violation":
+        return f"left at {row['violation_time']:.2f} s"
+    return f"{row[f'margin_{state}']:.3f}"
+
+
+def _number(value: object, digits: int = 3) -> str:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "–"
+    return f"{value:.{digits}g}"
+
+
+def rbf_table(cases: Iterable[int] = (1, 2, 3)) -> str:
+    """σ ∈ {1, 2} × b ∈ {0, 0.1, 0.5}: tracking of the corrected law, band exit of the paper's."""
+    lines = ["| σ | b | case | corrected: max \\|x1 - x_d\\| on [5, 20] s | corrected: min margin "
+             "x2 | paper: band left at |",
+             "|---|---|---|---|---|---|"]
+    for width in (1.0, 2.0):
+        for bias in (0.0, 0.1, 0.5):
+            for case in cases:
+                network = {"rbf_width": width, "rbf_bias": bias}
+                corrected = summary(simulate_sampled({"disturbance_case": case}, network))
+                paper = summary(simulate_sampled({"disturbance_case": case},
+                                                 {**network, "formulation": 1}))
+                left = (f"{paper['violation_time']:.2f} s" if paper["status"] == "violation"
+                        else "held")
+                lines.append(f"| {width:g} | {bias:g} | {case} | "
+                             f"{_number(corrected['tracking_error'])} | "
+                             f"{_margin(corrected, 'x2')} | {left} |")
+    return "\n".join(lines)
+
+
+def notes_table(cases: Iterable[int] = (1, 2, 3)) -> str:
+    """The README's table of the two formulations and their ablations in cases 1-3."""
+    lines = ["| case | formulation | controller | min margin x1 | min margin x2 | "
+             "max \\|x1 - x_d\\| on [5, 20] s | max \\|u\\| | sign changes of u |",
+             "|---|---|---|---|---|---|---|---|"]
+    for case in cases:
+        for code in (2, 1):
+            for label, settings in ABLATIONS.items():
+                row = summary(simulate_sampled({"disturbance_case": case},
+                                               {**settings, "formulation": code}))
+                lines.append(f"| {case} | {FORMULATIONS[code]} | {label} | {_margin(row, 'x1')} | "
+                             f"{_margin(row, 'x2')} | {_number(row['tracking_error'])} | "
+                             f"{_number(row['max_abs_u'])} | {row['u_sign_changes']} |")
+    return "\n".join(lines)
+
+
+def signals_table() -> str:
+    """The FMU inputs and outputs, from the declarations."""
+    lines = ["| FMU | name | causality | description |", "|---|---|---|---|"]
+    lines += [f"| {s.fmu} | `{s.name}` | {s.causality} | {s.description} |" for s in SIGNALS]
+    return "\n".join(lines)
+
+
+SECTIONS: dict[str, Callable[[], str]] = {
+    "parameters": lambda: markdown_table(PARAMETERS),
+    "signals": signals_table,
+    "rbf": rbf_table,
+    "notes": notes_table,
+}
+
+
+def replace_section(text: str, name: str, content: str) -> str:
+    """``text`` with the section ``name`` replaced by ``content``."""
+    pattern = re.compile(rf"(<!-- BEGIN {name} -->\n)(?:.*?\n)?(<!-- END {name} -->)",
+                         re.DOTALL)
+    if not pattern.search(text):
+        raise KeyError(f"README has no section {name!r}")
+    return pattern.sub(lambda m: m.group(1) + content.rstrip("\n") + "\n" + m.group(2), text)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Regenerate README sections (all, or those named)."""
+    parser = argparse.ArgumentParser(prog="python -m fiac.experiments", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("sections", nargs="*", choices=[*SECTIONS, []], default=[],
+                        help="sections to regenerate (default: all)")
+    parser.add_argument("--print", action="store_true", help="print instead of updating README")
+    args = parser.parse_args(argv)
+    names = args.sections or list(SECTIONS)
+    if args.print:
+        for name in names:
+            print(f"## {name}\n{SECTIONS[name]()}\n")
+        return 0
+    text = README.read_text(encoding="utf-8")
+    for name in names:
+        text = replace_section(text, name, SECTIONS[name]())
+    README.write_text(text, encoding="utf-8")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
