@@ -21,13 +21,14 @@ measurement. Standard library only (shipped inside the FMUs).
 from __future__ import annotations
 
 import math
+import operator
 from collections.abc import Mapping
 
 from fiac.bounds import bands
 from fiac.dynamic_signal import dynamic_signal_rate, phi_rho, rho
 from fiac.errors import FiacError, NonFiniteInput
 from fiac.observer import disturbance_estimate, initial_observer_state, observer_state_rate
-from fiac.parameters import CONTROLLER, check_tunable, resolve
+from fiac.parameters import CONTROLLER, resolve, retuned
 from fiac.plant import nominal_dynamics
 from fiac.rbfnn import NODES, BiasRBFNN
 from fiac.transformation import (
@@ -62,7 +63,8 @@ class FIACController:
         self.s0 = self.observer_state = self.r = 0.0
         self.epsv_hat = self.vartheta_hat = self.x2f = 0.0
         self.theta_hat = [0.0] * NODES
-        self._rates = [0.0] * len(SCALAR_STATES)
+        self._rates: tuple[float, ...] = (0.0,) * len(SCALAR_STATES)
+        self._activations = [0.0] * NODES
         self._theta_drive = 0.0
         self.u = self.u_c = self.x_d = 0.0
         self.b1_lower = self.b1_upper = self.b2_lower = self.b2_upper = 0.0
@@ -87,11 +89,7 @@ class FIACController:
 
     def set_parameter(self, name: str, value: object) -> None:
         """Change a tunable parameter during a run; it applies from the next evaluation."""
-        values = dict(self.parameters)
-        values[name] = value
-        resolved = resolve(CONTROLLER, values)
-        check_tunable(name, resolved[name], self.parameters[name])
-        self.parameters = resolved
+        self.parameters = retuned(CONTROLLER, self.parameters, name, value)
         self._apply_parameters()
 
     # -- stepping ---------------------------------------------------------------------------
@@ -125,7 +123,7 @@ class FIACController:
         if not self.initialized:
             raise FiacError("the controller must be initialised before it is stepped")
         _check_finite(t + h, x1, x2)
-        snapshot = self.get_state()
+        saved = self._states()
         try:
             n = max(1, math.ceil(h / self.controller_step_max - 1e-9))
             dt = h / n
@@ -136,34 +134,49 @@ class FIACController:
                     self._evaluate(t + i * dt, x1_start + fraction * (x1 - x1_start),
                                    x2_start + fraction * (x2 - x2_start))
                 self._euler(dt)
-            self.time = t + h
-            self.x1_held, self.x2_held = x1, x2
             self._evaluate(t + h, x1, x2)
-        except FiacError:
-            self.set_state(snapshot)
-            raise
-        except (ArithmeticError, ValueError) as error:
-            self.set_state(snapshot)
+        except Exception as error:
+            self._restore(saved)
+            if isinstance(error, FiacError):
+                raise
             raise FiacError(f"t = {t + h:.6g} s: numerical failure in the controller step "
-                            f"({error})") from error
+                            f"({type(error).__name__}: {error})") from error
+        self.time = t + h
+        self.x1_held, self.x2_held = x1, x2
         return self.u
+
+    def _states(self) -> tuple:
+        """Everything a step changes, for :meth:`_restore` (the lists are replaced, not
+        modified, so keeping references is enough)."""
+        return (self.s0, self.observer_state, self.r, self.epsv_hat, self.vartheta_hat,
+                self.x2f, self.theta_hat, self._activations, self._rates, self._theta_drive,
+                self._outputs())
+
+    def _restore(self, saved: tuple) -> None:
+        (self.s0, self.observer_state, self.r, self.epsv_hat, self.vartheta_hat, self.x2f,
+         self.theta_hat, self._activations, self._rates, self._theta_drive, outputs) = saved
+        (self.u, self.u_c, self.x_d, self.b1_lower, self.b1_upper, self.b2_lower,
+         self.b2_upper, self.s1, self.s2, self.x2c, self.d1_hat, self.theta_hat_norm) = outputs
+
+    def _outputs(self) -> tuple[float, ...]:
+        return (self.u, self.u_c, self.x_d, self.b1_lower, self.b1_upper, self.b2_lower,
+                self.b2_upper, self.s1, self.s2, self.x2c, self.d1_hat, self.theta_hat_norm)
 
     def _euler(self, dt: float) -> None:
         """One explicit Euler step of every controller state with the cached rates."""
-        rates = self._rates
-        self.s0 += dt * rates[0]
-        self.observer_state += dt * rates[1]
-        self.r += dt * rates[2]
-        self.epsv_hat += dt * rates[3]
-        self.vartheta_hat += dt * rates[4]
-        self.x2f += dt * rates[5]
+        s0_rate, observer_rate, r_rate, epsv_rate, vartheta_rate, x2f_rate = self._rates
+        self.s0 += dt * s0_rate
+        self.observer_state += dt * observer_rate
+        self.r += dt * r_rate
+        self.epsv_hat += dt * epsv_rate
+        self.vartheta_hat += dt * vartheta_rate
+        self.x2f += dt * x2f_rate
         if self.use_rbfnn:
             # Θ̂' = Γ_Θ·Φ·z - Γ_Θ·λ_Θ·Θ̂   (33)
             decay = 1.0 - dt * self.gamma_theta * self.lambda_theta
             drive = dt * self.gamma_theta * self._theta_drive
-            activations = self.network.activations
             self.theta_hat = [decay * w + drive * phi
-                              for w, phi in zip(self.theta_hat, activations, strict=True)]
+                              for w, phi in zip(self.theta_hat, self._activations, strict=True)]
 
     def _evaluate(self, t: float, x1: float, x2: float) -> None:
         """Outputs and state rates at time t from the measurement and the current states."""
@@ -194,9 +207,7 @@ class FIACController:
             x2c_sat = min(max(x2c, lo2 + margin), hi2 - margin)
             if self.use_conditional_integration and (x2c - x2c_sat) * s1 < 0.0:
                 s0_rate = 0.0  # hold s0 while x2c is clipped and s1 pushes it further out
-            if math.isnan(self.x2f):
-                self.x2f = x2c_sat  # x2f(t0) = x2c_sat(t0)
-            x2f = self.x2f
+            x2f = x2c_sat if math.isnan(self.x2f) else self.x2f  # x2f(t0) = x2c_sat(t0)
             x2f_rate = (x2c_sat - x2f) / self.filter_tau  # τ·x2f' = x2c_sat - x2f
             theta_f = checked_angle(t, "x2f", x2f, lo2, hi2)
             z, q = difference_and_slope(theta2, theta_f, x2, x2f, lo2, hi2)  # z2, q
@@ -209,8 +220,9 @@ class FIACController:
         rho_value = rho(x1, x2)
         if self.use_rbfnn:
             activations = self.network.evaluate(x1, x2, z, self.r)  # (8), (9)
-            network_term = sum([w * a for w, a in zip(self.theta_hat, activations, strict=False)])
+            network_term = sum(map(operator.mul, self.theta_hat, activations))
         else:
+            activations = self._activations
             network_term = 0.0
         phi = phi_rho(z, rho_value, self.eps_rho, self.gamma_r) if self.use_phi_rho else 0.0
         tanh_z = math.tanh(z / self.alpha)
@@ -224,21 +236,30 @@ class FIACController:
             u = -a * (w / math.hypot(w, self.eps_u))  # (32)
         else:
             u = u_c
-        if not math.isfinite(u):
-            raise FiacError(f"t = {t:.6g} s: the control is not finite (u_c = {u_c!r})")
-        rates = self._rates
-        rates[0] = s0_rate
-        rates[1] = observer_state_rate(d1_hat, gain, x2) if self.use_observer else 0.0  # (17)
-        rates[2] = dynamic_signal_rate(self.r, self.gamma0, rho_value)  # (62)
-        rates[3] = z * tanh_z - self.lambda_eps * self.epsv_hat  # (33)
-        rates[4] = -self.gamma_vartheta * (z * B * u_c + self.lambda_vartheta * vartheta)  # (33)
-        rates[5] = x2f_rate
+        theta_hat_norm = math.sqrt(sum(map(operator.mul, self.theta_hat, self.theta_hat)))
+        if not math.isfinite(u + u_c + x2c + s1 + z + d1_hat + theta_hat_norm + self.r
+                             + self.epsv_hat + vartheta):
+            raise FiacError(f"t = {t:.6g} s: the controller's signals are not finite (u = {u!r},"
+                            f" u_c = {u_c!r}, x2c = {x2c!r}, r = {self.r!r}, "
+                            f"epsv_hat = {self.epsv_hat!r}, vartheta_hat = {vartheta!r})")
+        # Nothing raises past this point: the evaluation is committed.
+        self._rates = (
+            s0_rate,
+            observer_state_rate(d1_hat, gain, x2) if self.use_observer else 0.0,  # (17)
+            dynamic_signal_rate(self.r, self.gamma0, rho_value),  # (62)
+            z * tanh_z - self.lambda_eps * self.epsv_hat,  # (33)
+            -self.gamma_vartheta * (z * B * u_c + self.lambda_vartheta * vartheta),  # (33)
+            x2f_rate,
+        )
+        self._activations = activations
         self._theta_drive = z
+        if self.formulation == CORRECTED:
+            self.x2f = x2f
         self.u, self.u_c = u, u_c
         self.x_d = band.x_d
         self.b1_lower, self.b1_upper, self.b2_lower, self.b2_upper = lo1, hi1, lo2, hi2
         self.s1, self.s2, self.x2c, self.d1_hat = s1, z, x2c, d1_hat
-        self.theta_hat_norm = math.sqrt(sum([w * w for w in self.theta_hat]))
+        self.theta_hat_norm = theta_hat_norm
 
     # -- state ------------------------------------------------------------------------------
 
@@ -268,7 +289,7 @@ class FIACController:
         if self.use_rbfnn:
             g, lam, z = self.gamma_theta, self.lambda_theta, self._theta_drive
             weights = [g * (a * z - lam * w)
-                       for w, a in zip(self.theta_hat, self.network.activations, strict=False)]
+                       for w, a in zip(self.theta_hat, self._activations, strict=True)]
         else:
             weights = [0.0] * NODES
         return [*self._rates, *weights]

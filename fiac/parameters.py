@@ -264,10 +264,13 @@ def resolve(fmu: str, values: Mapping[str, object] | None = None) -> dict[str, V
     return resolved
 
 
-def check_tunable(name: str, new: Value, old: Value) -> None:
-    """Raise ParameterError when a fixed parameter is given a new value during a run."""
-    if not BY_NAME[name].tunable and new != old:
-        raise ParameterError(name, new, f"{old!r} (fixed during a run)")
+def retuned(fmu: str, values: Mapping[str, Value], name: str, value: object,
+            ) -> dict[str, Value]:
+    """``values`` with ``name`` changed during a run: checked, and refused for a fixed one."""
+    resolved = resolve(fmu, {**values, name: value})
+    if not BY_NAME[name].tunable and resolved[name] != values[name]:
+        raise ParameterError(name, resolved[name], f"{values[name]!r} (fixed during a run)")
+    return resolved
 
 
 def formulation_code(name_or_code: object) -> int:

@@ -17,7 +17,7 @@ from collections.abc import Mapping
 
 from fiac.disturbances import Disturbance, disturbance_for
 from fiac.errors import FiacError, NonFiniteInput
-from fiac.parameters import PLANT, check_tunable, resolve
+from fiac.parameters import PLANT, resolve, retuned
 
 
 def nominal_dynamics(x1: float, x2: float) -> float:
@@ -48,12 +48,9 @@ class FIACPlant:
 
     def set_parameter(self, name: str, value: object) -> None:
         """Change a tunable parameter during a run (it applies from the next step)."""
-        values = dict(self.parameters)
-        values[name] = value
-        resolved = resolve(PLANT, values)
-        check_tunable(name, resolved[name], self.parameters[name])
-        self.parameters = resolved
-        self.disturbance = disturbance_for(int(resolved["disturbance_case"]), resolved)
+        self.parameters = retuned(PLANT, self.parameters, name, value)
+        self.disturbance = disturbance_for(int(self.parameters["disturbance_case"]),
+                                           self.parameters)
 
     def initialize(self, t0: float) -> None:
         """Set the states to their start values at ``t0``."""

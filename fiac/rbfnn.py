@@ -22,30 +22,25 @@ CENTRES: tuple[tuple[float, ...], ...] = tuple(itertools.product(NODE_POSITIONS,
 
 
 class BiasRBFNN:
-    """Evaluates the activations Φ(Z) into a preallocated list (no per-call allocation)."""
+    """The activations Φ(Z) of the network with width σ and bias b."""
 
-    __slots__ = ("activations", "bias", "inverse_width_squared")
+    __slots__ = ("bias", "inverse_width_squared")
 
     def __init__(self, width: float, bias: float) -> None:
         self.inverse_width_squared = 1.0 / (width * width)
         self.bias = bias
-        self.activations = [0.0] * NODES
+
+    def _channel(self, z: float) -> tuple[float, float, float]:
+        """exp(-(z - c)²/σ²) for the three node positions c = -1, 0, 1   (8)."""
+        k = self.inverse_width_squared
+        exp = math.exp
+        return exp(-k * (z + 1.0) * (z + 1.0)), exp(-k * z * z), exp(-k * (z - 1.0) * (z - 1.0))
 
     def evaluate(self, z1: float, z2: float, z3: float, z4: float) -> list[float]:
-        """Φ(Z) for Z = (z1, z2, z3, z4): fills and returns :attr:`activations`   (8), (9)."""
-        k = self.inverse_width_squared
-        b = self.bias
-        exp = math.exp
-        g1 = [exp(-k * (z1 - c) * (z1 - c)) for c in NODE_POSITIONS]
-        g2 = [exp(-k * (z2 - c) * (z2 - c)) for c in NODE_POSITIONS]
-        g3 = [exp(-k * (z3 - c) * (z3 - c)) for c in NODE_POSITIONS]
-        g4 = [exp(-k * (z4 - c) * (z4 - c)) for c in NODE_POSITIONS]
+        """Φ(Z) for Z = (z1, z2, z3, z4), a new list of 81 values   (8), (9)."""
+        channel = self._channel
+        g1, g2, g3, g4 = channel(z1), channel(z2), channel(z3), channel(z4)
         pair12 = [a * c for a in g1 for c in g2]
         pair34 = [a * c for a in g3 for c in g4]
-        out = self.activations
-        j = 0
-        for p in pair12:
-            for q in pair34:
-                out[j] = p * q + b
-                j += 1
-        return out
+        b = self.bias
+        return [p * q + b for p in pair12 for q in pair34]

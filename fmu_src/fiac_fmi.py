@@ -14,8 +14,9 @@ The wrappers therefore:
 * fail initialisation (fmi2Fatal) on an invalid parameter or initial state: the message names
   the variable, its value and the allowed range;
 * never raise in ``do_step``: a non-finite input, a state reaching its band or an invalid
-  tunable-parameter change gives fmi2Discard, the core's state is left as it was before the
-  step and the outputs keep their last valid values (never NaN).
+  tunable-parameter change gives fmi2Discard. The core's contract does the rest: a step that
+  raises leaves the core exactly as it was, and a step that returns has finite outputs, so the
+  outputs keep their last valid values (never NaN).
 
 This file is copied unchanged into both FMUs; the two scripts ``FIACController.py`` and
 ``FIACPlant.py`` only name their core.
@@ -23,7 +24,6 @@ This file is copied unchanged into both FMUs; the two scripts ``FIACController.p
 
 from __future__ import annotations
 
-import math
 import traceback
 from typing import Any, ClassVar
 
@@ -44,17 +44,6 @@ INSTANTIATED = "instantiated"
 INITIALIZATION = "initialization"
 STEPPING = "stepping"
 TERMINATED = "terminated"
-
-
-class NonFiniteOutputError(FiacError):
-    """The core returned a NaN or infinite output without raising: the state diverged."""
-
-    def __init__(self, time: float, outputs: dict[str, float]) -> None:
-        self.time = time
-        self.outputs = outputs
-        listed = ", ".join(f"{name} = {value!r}" for name, value in outputs.items())
-        super().__init__(f"t = {time:.6g} s: the step gives non-finite outputs ({listed}): "
-                         "the state diverged")
 
 
 def input_start(signal: Signal) -> float:
@@ -160,7 +149,10 @@ class FiacSlave(Fmi2Slave):
                      f"{self._parameters[parameter.name]!r} kept", Fmi2Status.warning)
 
     def _output(self, name: str) -> float:
-        """An output's value; during initialisation it reflects the current inputs."""
+        """An output's value: the core's once stepping; during initialisation it reflects the
+        current inputs."""
+        if self._mode == STEPPING:
+            return getattr(self._core, name)
         if self._mode == INITIALIZATION and self._stale:
             try:
                 self._start()
@@ -205,21 +197,14 @@ class FiacSlave(Fmi2Slave):
             self.log(f"do_step called before a successful initialisation (mode {self._mode})",
                      Fmi2Status.error)
             return False
-        snapshot = self._core.get_state()
         try:
-            if not self._apply_pending():
+            if self._pending and not self._apply_pending():
                 return False
             self._step(current_time, step_size)
-            outputs = self._core_outputs()
-            bad = {name: value for name, value in outputs.items() if not math.isfinite(value)}
-            if bad:
-                raise NonFiniteOutputError(current_time + step_size, bad)
-        except Exception as error:
-            self._restore_core(snapshot)
+        except Exception as error:  # the core is unchanged (its contract)
             self._log_error(f"step from t = {current_time:.10g} s with h = {step_size:.6g} s "
                             "discarded", error, Fmi2Status.discard)
             return False
-        self._outputs = outputs
         self._time = current_time + step_size
         return True
 
@@ -242,8 +227,7 @@ class FiacSlave(Fmi2Slave):
     def _step(self, current_time: float, step_size: float) -> None:
         self._core.step(current_time, step_size, *self._inputs.values())
 
-    def _core_outputs(self, core: Any = None) -> dict[str, float]:
-        core = self._core if core is None else core
+    def _core_outputs(self, core: Any) -> dict[str, float]:
         return {name: float(getattr(core, name)) for name in self._outputs}
 
     def _apply_pending(self) -> bool:
@@ -264,13 +248,6 @@ class FiacSlave(Fmi2Slave):
             else:
                 self._parameters[name] = self._declared[name].check(value)
         return ok
-
-    def _restore_core(self, snapshot: list[float]) -> None:
-        try:
-            self._core.set_state(snapshot)
-        except Exception as error:  # the core's own contract says this cannot happen
-            self._log_error("could not restore the state after a failed step", error,
-                            Fmi2Status.error)
 
     def _log_error(self, context: str, error: BaseException, status: Fmi2Status) -> None:
         """Log ``error`` for the host: the core's message, or a traceback otherwise.
@@ -307,7 +284,7 @@ class FiacSlave(Fmi2Slave):
             "parameters": dict(self._parameters),
             "pending": dict(self._pending),
             "inputs": dict(self._inputs),
-            "outputs": dict(self._outputs),
+            "outputs": {name: self._output(name) for name in self._outputs},
             "core": None if self._core is None else list(self._core.get_state()),
         }
 
