@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -52,6 +52,7 @@ class SimulationResult:
     message: str = ""
     violation_time: float | None = None
     wall_time: float = 0.0
+    messages: list[str] = field(default_factory=list)
 
     @property
     def ok(self) -> bool:

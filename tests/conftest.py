@@ -312,3 +312,14 @@ def harness() -> object:
         DISCARD = DISCARD
 
     return Harness
+
+
+@pytest.fixture(scope="module")
+def cosim(fmu_paths: dict[str, Path]) -> Iterable[object]:
+    """A :class:`fiac.cosim.CoSimulation` of the session's FMUs, shared by one test module
+    (its instances are reset between runs) and closed at the module's end."""
+    from fiac.cosim import CoSimulation
+
+    with CoSimulation(plant_fmu=fmu_paths["plant"],
+                      controller_fmu=fmu_paths["controller"]) as simulation:
+        yield simulation

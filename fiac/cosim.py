@@ -1,0 +1,528 @@
+"""The co-simulation master: the two FMUs in a fixed-step Gauss-Seidel loop on fmpy's FMU2Slave.
+
+:class:`CoSimulation` extracts the plant FMU and the controller FMU once, reads their
+modelDescriptions, instantiates each once and runs them in the order of
+:func:`fiac.simulate.simulate_sampled`: at t_k = t0 + k·h the plant steps over [t_k, t_k + h]
+with u(t_k) held, the controller is given x(t_k + h) and steps over the same interval, and its
+u(t_k + h) is handed to the plant. Every output of both FMUs is recorded at every communication
+point, so the result equals the in-process simulator's (the FMUs run the same core code).
+
+Further runs on the same object reuse the instances through fmi2Reset (fmpy's "efficient
+loops"). FMI 2.0's rules after a failed call are kept: after fmi2Discard an instance may still
+be terminated or reset, after fmi2Error only reset or freed, and after fmi2Fatal nothing may be
+called on it at all (pythonfmu 0.7 can crash the host then). A fatal instance is therefore
+abandoned - kept referenced for the life of the process so its ctypes objects are never
+collected - and a new one instantiated for the next run.
+
+Logging: the instances log to one process-wide callback structure (:data:`_LOG`) that sorts
+the messages by instance name. It does not go through fmpy's ``addLoggerProxy``: that proxy
+keeps a single static Python logger for the whole process (whoever calls ``addLoggerProxy``
+last receives the messages of every proxied instance, the master's included), and it would
+printf-format the text. pythonfmu passes each message as the printf format without arguments
+(the wrappers double every ``%`` for that reason), so the text arrives complete with ``%%``
+for ``%``, which the logger undoes.
+"""
+
+from __future__ import annotations
+
+import difflib
+import itertools
+import math
+import numbers
+import re
+import shutil
+import tempfile
+import time
+import weakref
+from collections import deque
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import TracebackType
+
+import numpy as np
+from fmpy import calloc, extract, free, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import (
+    FMU2Slave,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+)
+from fmpy.model_description import ModelDescription, ScalarVariable
+
+from fiac.errors import FiacError
+from fiac.parameters import BY_NAME, CONTROLLER, PLANT, signals
+from fiac.simulate import (
+    COLUMNS,
+    CONTROLLER_OUTPUTS,
+    PLANT_OUTPUTS,
+    SimulationResult,
+    communication_points,
+    result_dtype,
+)
+
+#: Where ``python build_fmu.py`` puts the FMUs.
+MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
+DEFAULT_PLANT_FMU = MODELS_DIR / "FIACPlant.fmu"
+DEFAULT_CONTROLLER_FMU = MODELS_DIR / "FIACController.fmu"
+
+#: FMI 2.0 status codes and the labels fmpy prints for them.
+DISCARD, ERROR, FATAL = 2, 3, 4
+STATUS_LABELS = ("OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING")
+
+#: The wrappers' text for a state that reached its band (fiac.errors.ConstraintViolation).
+_VIOLATION = re.compile(r"t = (\S+) s: \w+ = \S+ has left its band")
+
+#: Largest value an fmi2Integer (a C int) holds.
+_INT32 = (-(2**31), 2**31 - 1)
+
+Progress = Callable[[float], object]
+#: A logged message: (arrival number in the process, FMI status, text).
+LogRecord = tuple[int, int, str]
+
+
+class CosimError(FiacError):
+    """The master cannot run as asked: missing or unexpected FMUs, an unknown parameter name or
+    a value of the wrong type, a run on a closed CoSimulation."""
+
+
+# --------------------------------------------------------------------------------------------
+# The process-wide FMU logger.
+
+
+class _LogRouter:
+    """One fmi2CallbackFunctions for every instance the master creates, alive for the process
+    (a freed instance's callbacks must not be collected while its library may still call them).
+
+    Each message is appended, as ``(arrival number, status, text)``, to the sink of the instance
+    it names (the logger's instanceName argument); the others are kept in :attr:`unclaimed`
+    (the last 100).
+    """
+
+    def __init__(self) -> None:
+        self.sinks: dict[str, list[LogRecord]] = {}
+        self.unclaimed: deque[LogRecord] = deque(maxlen=100)
+        self._numbers = itertools.count()
+        self._logger = fmi2CallbackLoggerTYPE(self._log)
+        self.callbacks = fmi2CallbackFunctions()
+        self.callbacks.logger = self._logger
+        self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+
+    def _log(self, _env: object, name: bytes | None, status: int, _category: bytes | None,
+             message: bytes | None) -> None:
+        """The logger callback (called from C: it must never raise)."""
+        try:
+            text = (message or b"").decode("utf-8", errors="replace").replace("%%", "%")
+            record = (next(self._numbers), status, text)
+            sink = self.sinks.get((name or b"").decode("utf-8", errors="replace"))
+            (self.unclaimed if sink is None else sink).append(record)
+        except Exception:  # nothing sensible to do inside a C callback
+            pass
+
+    def attach(self, name: str) -> list[LogRecord]:
+        """The list that will receive the messages of the instance ``name``."""
+        return self.sinks.setdefault(name, [])
+
+    def detach(self, name: str) -> None:
+        """Stop collecting the messages of the instance ``name``."""
+        self.sinks.pop(name, None)
+
+
+_LOG = _LogRouter()
+
+#: Instances that returned fmi2Fatal: never called again, never collected.
+_ABANDONED: list[FMU2Slave] = []
+
+_INSTANCE_NUMBERS = itertools.count(1)
+
+
+# --------------------------------------------------------------------------------------------
+# One FMU and its instances.
+
+
+@dataclass
+class _Fmu:
+    """One FMU, extracted once: its modelDescription and the variables the master uses."""
+
+    role: str  # PLANT or CONTROLLER
+    path: Path
+    directory: Path
+    description: ModelDescription = field(repr=False)
+    variables: dict[str, ScalarVariable] = field(repr=False)
+    parameters: dict[str, ScalarVariable] = field(repr=False)
+    output_refs: list[int] = field(repr=False)  # in the order of fiac.simulate's columns
+    input_refs: list[int] = field(repr=False)  # in the order of fiac.parameters' inputs
+
+    @classmethod
+    def load(cls, role: str, path: Path, directory: Path) -> _Fmu:
+        """Extract ``path`` into ``directory`` and check it is the ``role`` FMU of fiac."""
+        description = read_model_description(str(path))
+        if description.coSimulation is None:
+            raise CosimError(f"{path} is not a co-simulation FMU")
+        variables = {v.name: v for v in description.modelVariables}
+        outputs = tuple(v.name for v in description.modelVariables if v.causality == "output")
+        inputs = tuple(v.name for v in description.modelVariables if v.causality == "input")
+        expected_outputs = PLANT_OUTPUTS if role == PLANT else CONTROLLER_OUTPUTS
+        expected_inputs = tuple(s.name for s in signals(role, "input"))
+        if outputs != expected_outputs or inputs != expected_inputs:
+            raise CosimError(
+                f"{path} is not the {role} FMU of this version of fiac (inputs {inputs}, "
+                f"outputs {outputs}; expected {expected_inputs}, {expected_outputs}): "
+                "rebuild it with `python build_fmu.py`")
+        extract(str(path), str(directory))
+        return cls(role, path, directory, description, variables,
+                   {v.name: v for v in description.modelVariables
+                    if v.causality == "parameter"},
+                   [variables[name].valueReference for name in expected_outputs],
+                   [variables[name].valueReference for name in expected_inputs])
+
+    def instantiate(self) -> _Instance:
+        """A new instance, logging on, its messages collected by the process-wide logger."""
+        name = f"{self.role}{next(_INSTANCE_NUMBERS)}"
+        slave = FMU2Slave(guid=self.description.guid, unzipDirectory=str(self.directory),
+                          modelIdentifier=self.description.coSimulation.modelIdentifier,
+                          instanceName=name)
+        log = _LOG.attach(name)
+        try:
+            slave.instantiate(loggingOn=True, callbacks=_LOG.callbacks)
+        except Exception as error:
+            _LOG.detach(name)
+            raise CosimError(f"cannot instantiate {self.path}: {error}") from error
+        return _Instance(self, slave, name, log)
+
+
+@dataclass
+class _Instance:
+    """One FMU instance and where it is in FMI 2.0's co-simulation state machine.
+
+    ``state`` is ``instantiated``, ``initialization``, ``stepping``, ``discarded`` (after a
+    fmi2Discard), ``terminated``, ``error`` or ``fatal``.
+    """
+
+    fmu: _Fmu = field(repr=False)
+    slave: FMU2Slave = field(repr=False)
+    name: str
+    log: list[LogRecord] = field(repr=False)
+    state: str = "instantiated"
+    log_start: int = field(default=0, repr=False)  # where the current run's messages begin
+
+    def failed(self, status: int) -> None:
+        """Record the state an FMI call returning ``status`` (>= Discard) leaves it in."""
+        self.state = "fatal" if status >= FATAL else "error" if status == ERROR else "discarded"
+
+    def errors(self) -> list[str]:
+        """What this run's messages say went wrong: those of status Discard or worse that the
+        wrapper wrote (they start with "<model> <instance>: "), else any of status Discard or
+        worse (pythonfmu's own), else all of them."""
+        run = self.log[self.log_start:]
+        bad = [text for _, status, text in run if status >= DISCARD]
+        prefix = f"{self.fmu.description.modelName} {self.name}: "
+        return [text for text in bad if text.startswith(prefix)] or bad or \
+            [text for _, _, text in run]
+
+    def release(self) -> None:
+        """End the instance as FMI 2.0 allows from its state: terminate (if it was stepping)
+        and free it; a fatal instance is abandoned untouched."""
+        _LOG.detach(self.name)
+        if self.state in ("stepping", "discarded"):
+            try:
+                self.slave.terminate()
+            except FMICallException as error:
+                self.failed(error.status)
+        if self.state == "fatal":
+            _ABANDONED.append(self.slave)
+        else:
+            self.slave.freeInstance()
+        self.state = "released"
+
+
+# --------------------------------------------------------------------------------------------
+# Parameters.
+
+
+def _close_matches(name: str, names: list[str]) -> str:
+    """ "; did you mean a, b?" for the names closest to ``name``, or ""."""
+    matches = difflib.get_close_matches(name, names, n=5)
+    return f"; did you mean {', '.join(matches)}?" if matches else ""
+
+
+def split_parameters(parameters: Mapping[str, object] | None = None,
+                     ) -> tuple[dict[str, object], dict[str, object]]:
+    """(plant values, controller values) of one flat mapping, by :mod:`fiac.parameters`.
+
+    For giving :func:`fiac.simulate.simulate_sampled` the mapping a co-simulation takes.
+    Values are not checked here (the cores check them). Raises CosimError for an unknown name.
+    """
+    plant: dict[str, object] = {}
+    controller: dict[str, object] = {}
+    for name, value in (parameters or {}).items():
+        declared = BY_NAME.get(name)
+        if declared is None:
+            raise CosimError(f"unknown parameter {name!r}{_close_matches(name, list(BY_NAME))}")
+        (plant if declared.fmu == PLANT else controller)[name] = value
+    return plant, controller
+
+
+def _fmi_value(variable: ScalarVariable, value: object) -> float | int | bool:
+    """``value`` as the FMI type of ``variable``, or CosimError if it is not of that type.
+
+    Real takes any real number, Integer an integer (or an integral float) that fits a C int,
+    Boolean a bool or the integers 0 and 1; a bool is never taken for a number. Ranges are left
+    to the FMU.
+    """
+    kind = variable.type
+    if kind == "Boolean":
+        if isinstance(value, (bool, np.bool_)) or (isinstance(value, numbers.Integral)
+                                                    and value in (0, 1)):
+            return bool(value)
+    elif isinstance(value, (bool, np.bool_)):
+        pass  # not a number here
+    elif kind == "Real" and isinstance(value, numbers.Real):
+        return float(value)
+    elif kind == "Integer" and isinstance(value, numbers.Real):
+        if not isinstance(value, numbers.Integral) and float(value).is_integer():
+            value = int(value)
+        if isinstance(value, numbers.Integral) and _INT32[0] <= value <= _INT32[1]:
+            return int(value)
+    raise CosimError(f"parameter {variable.name} is an FMI {kind}: {value!r} "
+                     f"({type(value).__name__}) is not one")
+
+
+# --------------------------------------------------------------------------------------------
+# The master.
+
+
+class CoSimulation:
+    """The plant and controller FMUs, extracted and instantiated once, run as often as wanted.
+
+    Use as a context manager (or call :meth:`close`): it terminates and frees the healthy
+    instances and removes the extracted files.
+    """
+
+    def __init__(self, plant_fmu: str | Path | None = None,
+                 controller_fmu: str | Path | None = None) -> None:
+        paths = {PLANT: Path(plant_fmu or DEFAULT_PLANT_FMU),
+                 CONTROLLER: Path(controller_fmu or DEFAULT_CONTROLLER_FMU)}
+        for role, path in paths.items():
+            if not path.is_file():
+                raise CosimError(f"the {role} FMU {path} does not exist: build the FMUs with "
+                                 "`python build_fmu.py`")
+        self._directory = Path(tempfile.mkdtemp(prefix="fiac_cosim_"))
+        self._cleanup = weakref.finalize(self, shutil.rmtree, self._directory,
+                                         ignore_errors=True)
+        self._instances: dict[str, _Instance | None] = {PLANT: None, CONTROLLER: None}
+        self._closed = False
+        try:
+            self._fmus = {role: _Fmu.load(role, path, self._directory / role)
+                          for role, path in paths.items()}
+            self._routes: dict[str, tuple[str, ScalarVariable]] = {}
+            for role, fmu in self._fmus.items():
+                for name, variable in fmu.parameters.items():
+                    if name in self._routes:
+                        raise CosimError(f"parameter {name} is declared by both FMUs")
+                    self._routes[name] = (role, variable)
+            for role, fmu in self._fmus.items():
+                self._instances[role] = fmu.instantiate()
+        except BaseException:
+            self.close()
+            raise
+        plant, controller = self._fmus[PLANT], self._fmus[CONTROLLER]
+        # Positions in the output lists of what the loop passes on.
+        self._x_positions = [PLANT_OUTPUTS.index(s.name) for s in signals(CONTROLLER, "input")]
+        self._u_positions = [CONTROLLER_OUTPUTS.index(s.name) for s in signals(PLANT, "input")]
+        assert len(plant.output_refs) + len(controller.output_refs) == len(COLUMNS)
+
+    # ----------------------------------------------------------------------------------------
+
+    def __enter__(self) -> CoSimulation:
+        return self
+
+    def __exit__(self, kind: type[BaseException] | None, error: BaseException | None,
+                 traceback: TracebackType | None) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Terminate and free the healthy instances (a fatal one is abandoned); remove the
+        extracted FMUs. Idempotent."""
+        self._closed = True
+        try:
+            for role, instance in self._instances.items():
+                if instance is not None:
+                    self._instances[role] = None
+                    instance.release()
+        finally:
+            self._cleanup()
+
+    @property
+    def parameter_names(self) -> dict[str, tuple[str, ...]]:
+        """The parameters each FMU declares: ``{"plant": (...), "controller": (...)}``."""
+        return {role: tuple(fmu.parameters) for role, fmu in self._fmus.items()}
+
+    # ----------------------------------------------------------------------------------------
+
+    def _assignments(self, parameters: Mapping[str, object] | None,
+                     ) -> dict[str, dict[str, tuple[list[int], list[object]]]]:
+        """Per FMU and FMI type, (value references, values) to set; checked before any call."""
+        grouped: dict[str, dict[str, tuple[list[int], list[object]]]] = {
+            PLANT: {}, CONTROLLER: {}}
+        for name, value in (parameters or {}).items():
+            route = self._routes.get(name)
+            if route is None:
+                raise CosimError(f"unknown parameter {name!r}"
+                                 f"{_close_matches(str(name), list(self._routes))}")
+            role, variable = route
+            refs, values = grouped[role].setdefault(variable.type, ([], []))
+            refs.append(variable.valueReference)
+            values.append(_fmi_value(variable, value))
+        return grouped
+
+    def _ready(self) -> dict[str, _Instance]:
+        """Both instances in the instantiated state: fmi2Reset on a used instance, a new
+        instance in place of a fatal one (which is abandoned, untouched)."""
+        ready = {}
+        for role, instance in self._instances.items():
+            if instance is not None and instance.state not in ("instantiated", "fatal"):
+                try:
+                    instance.slave.reset()
+                    instance.state = "instantiated"
+                except FMICallException as error:
+                    instance.failed(error.status)
+                    if instance.state != "fatal":
+                        raise CosimError(f"fmi2Reset of the {role} failed: {error}") from error
+            if instance is None or instance.state == "fatal":
+                if instance is not None:
+                    instance.release()  # abandoned
+                self._instances[role] = None
+                instance = self._instances[role] = self._fmus[role].instantiate()
+            instance.log_start = len(instance.log)
+            ready[role] = instance
+        return ready
+
+    def run(self, parameters: Mapping[str, object] | None = None, stop_time: float = 20.0,
+            step_size: float = 1e-3, start_time: float = 0.0,
+            progress: Progress | None = None) -> SimulationResult:
+        """One closed-loop run from ``start_time`` to ``stop_time`` with a fixed step.
+
+        ``parameters`` maps FMU parameter names (of either FMU) to values. ``progress``, if
+        given, is called with the fraction done about every 1 % of the run. A failing FMU call
+        ends the run: the rows recorded so far are kept, ``status`` is ``violation`` if the FMU
+        logged that a state left its band, else ``error``, and ``message`` has the FMU's text.
+        """
+        clock = time.perf_counter()
+        if self._closed:
+            raise CosimError("this CoSimulation is closed")
+        n = communication_points(start_time, stop_time, step_size)
+        assignments = self._assignments(parameters)
+        instances = self._ready()
+        plant, controller = instances[PLANT], instances[CONTROLLER]
+        data = np.zeros(n + 1, dtype=result_dtype())
+        rows = data.view(np.float64).reshape(n + 1, 1 + len(COLUMNS))
+
+        p_slave, c_slave = plant.slave, controller.slave
+        p_out, c_out = plant.fmu.output_refs, controller.fmu.output_refs
+        c_in, p_in = controller.fmu.input_refs, plant.fmu.input_refs
+        i1, i2 = self._x_positions
+        (iu,) = self._u_positions
+        p_step, p_get, p_set = p_slave.doStep, p_slave.getReal, p_slave.setReal
+        c_step, c_get, c_set = c_slave.doStep, c_slave.getReal, c_slave.setReal
+        stride = max(1, n // 100)
+
+        who, t, k, stepping = plant, start_time, -1, False
+        status, message, violation_time = "ok", "", None
+        try:
+            for instance in (plant, controller):
+                who = instance
+                instance.slave.setupExperiment(startTime=start_time, stopTime=stop_time)
+                instance.slave.enterInitializationMode()
+                instance.state = "initialization"
+                for kind, (refs, values) in assignments[instance.fmu.role].items():
+                    getattr(instance.slave, f"set{kind}")(refs, values)
+            who = plant
+            p_slave.exitInitializationMode()
+            plant.state = "stepping"
+            p = p_get(p_out)
+            who = controller
+            c_set(c_in, [p[i1], p[i2]])
+            c_slave.exitInitializationMode()
+            controller.state = "stepping"
+            c = c_get(c_out)
+            who = plant
+            p_set(p_in, [c[iu]])
+            rows[0] = (start_time, *p, *c)
+            stepping = True
+            for first in range(0, n, stride):
+                last = min(n, first + stride)
+                for k in range(first, last):
+                    t = start_time + k * step_size
+                    who = plant
+                    p_step(t, step_size)
+                    p = p_get(p_out)
+                    who = controller
+                    c_set(c_in, [p[i1], p[i2]])
+                    c_step(t, step_size)
+                    c = c_get(c_out)
+                    who = plant
+                    p_set(p_in, [c[iu]])
+                    rows[k + 1] = (start_time + (k + 1) * step_size, *p, *c)
+                if progress is not None:
+                    progress(last / n)
+            k = n
+            for instance in (plant, controller):
+                who = instance
+                instance.slave.terminate()
+                instance.state = "terminated"
+        except FMICallException as error:
+            who.failed(error.status)
+            status, message, violation_time = _failure(who, error, t, step_size)
+        recorded = k + 1 if stepping else 0  # rows 0..k: up to the last point reached
+        return SimulationResult(data[:recorded].copy(), status, message, violation_time,
+                                time.perf_counter() - clock, _messages(plant, controller))
+
+
+def _failure(instance: _Instance, error: FMICallException, t: float,
+             step_size: float) -> tuple[str, str, float | None]:
+    """(status, message, violation time) of a run that ``error`` of ``instance`` ended; ``t``
+    is the last communication point reached."""
+    logged = instance.errors()
+    text = "\n".join(logged) if logged else "(the FMU logged no message)"
+    message = (f"t = {t:.10g} s: {error.function} of the {instance.fmu.role} returned "
+               f"{_label(error.status).lower()}: {text}")
+    end = t + step_size if error.function == "fmi2DoStep" else t
+    for line in logged:
+        found = _VIOLATION.search(line)
+        if found:
+            return "violation", message, _violation_time(float(found.group(1)), end)
+    return "error", message, None
+
+
+def _violation_time(logged: float, end: float) -> float:
+    """The time of a band violation. The FMU logs it to 6 digits; when that is the end of the
+    failed step (or the start time, at initialisation) it is ``end`` exactly, as the core
+    computes it; else (on an inner substep) the logged value."""
+    return end if math.isclose(logged, end, rel_tol=1e-5, abs_tol=1e-9) else logged
+
+
+def _label(status: int) -> str:
+    """fmpy's label of an FMI status ("ERROR", ...)."""
+    return STATUS_LABELS[status] if 0 <= status < len(STATUS_LABELS) else str(status)
+
+
+def _messages(*instances: _Instance) -> list[str]:
+    """The run's FMU log lines of ``instances`` in arrival order, as fmpy prints them
+    ("[ERROR] ...")."""
+    records = sorted(record for instance in instances
+                     for record in instance.log[instance.log_start:])
+    return [f"[{_label(status)}] {text}" for _, status, text in records]
+
+
+def simulate(parameters: Mapping[str, object] | None = None, stop_time: float = 20.0,
+             step_size: float = 1e-3, start_time: float = 0.0,
+             plant_fmu: str | Path = DEFAULT_PLANT_FMU,
+             controller_fmu: str | Path = DEFAULT_CONTROLLER_FMU,
+             progress: Progress | None = None) -> SimulationResult:
+    """One co-simulation run (a :class:`CoSimulation` opened and closed around it)."""
+    with CoSimulation(plant_fmu, controller_fmu) as sim:
+        return sim.run(parameters, stop_time, step_size, start_time, progress)

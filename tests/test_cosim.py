@@ -1,0 +1,357 @@
+"""The co-simulation master (fiac.cosim): the FMUs in the loop give the in-process results.
+
+Runs share the module-scoped ``cosim`` fixture (one CoSimulation, instances reset between
+runs); the full-length runs are computed once and cached by the ``runs`` fixture.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import subprocess
+import sys
+import textwrap
+from collections.abc import Callable, Mapping
+
+import numpy as np
+import pytest
+from fmpy.util import read_csv, write_csv
+
+from fiac.analysis import band_margins
+from fiac.cosim import CosimError, CoSimulation, simulate, split_parameters
+from fiac.parameters import BY_NAME
+from fiac.simulate import (
+    COLUMNS,
+    SimulationResult,
+    simulate_continuous,
+    simulate_sampled,
+)
+
+H = 1e-3
+PAPER, CORRECTED = 1, 2
+CASES = (1, 2, 3)
+#: Steps of the convergence study.
+STEPS = (4e-3, 2e-3, 1e-3)
+
+
+def sampled(parameters: Mapping[str, object], **options: float) -> SimulationResult:
+    """The in-process Gauss-Seidel loop for the flat ``parameters`` of a co-simulation."""
+    return simulate_sampled(*split_parameters(parameters), **options)
+
+
+def max_difference(result: SimulationResult, reference: SimulationResult) -> float:
+    """Largest |difference| over every field of two results of the same length."""
+    assert result.data.dtype == reference.data.dtype
+    assert len(result.data) == len(reference.data)
+    if not len(result.data):
+        return 0.0
+    return max(float(np.max(np.abs(result.data[name] - reference.data[name])))
+               for name in result.data.dtype.names)
+
+
+def assert_same_run(result: SimulationResult, reference: SimulationResult) -> None:
+    """Same status, violation time and recorded data (to 1e-12) as the in-process loop."""
+    assert result.status == reference.status, (result.message, reference.message)
+    assert result.violation_time == reference.violation_time
+    assert max_difference(result, reference) <= 1e-12
+
+
+def bit_identical(a: np.ndarray, b: np.ndarray) -> bool:
+    """True if two result arrays hold exactly the same values."""
+    return a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
+
+
+@pytest.fixture(scope="module")
+def runs(cosim: CoSimulation) -> Callable[..., tuple[SimulationResult, SimulationResult]]:
+    """``runs(case, formulation=2, step_size=1e-3)``: (co-simulation, in-process) results of
+    the full 20 s run, computed once per module."""
+    cache: dict[tuple[int, int, float], tuple[SimulationResult, SimulationResult]] = {}
+
+    def get(case: int, formulation: int = CORRECTED,
+            step_size: float = H) -> tuple[SimulationResult, SimulationResult]:
+        key = (case, formulation, step_size)
+        if key not in cache:
+            parameters = {"disturbance_case": case, "formulation": formulation}
+            cache[key] = (cosim.run(parameters, stop_time=20.0, step_size=step_size),
+                          sampled(parameters, stop_time=20.0, step_size=step_size))
+        return cache[key]
+
+    return get
+
+
+@pytest.fixture(scope="module")
+def continuous() -> Callable[[int], SimulationResult]:
+    """``continuous(case)``: the LSODA reference of the corrected loop, computed once."""
+    cache: dict[int, SimulationResult] = {}
+
+    def get(case: int) -> SimulationResult:
+        if case not in cache:
+            cache[case] = simulate_continuous(*split_parameters({"disturbance_case": case}))
+            assert cache[case].ok, cache[case].message
+        return cache[case]
+
+    return get
+
+
+# --------------------------------------------------------------------------------------------
+# Same results as the in-process loop.
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_cosimulation_equals_the_sampled_loop(runs, case) -> None:
+    result, reference = runs(case)
+    assert result.ok and result.message == "" and result.messages == []
+    assert result.data.dtype.names == ("time", *COLUMNS)
+    assert len(result.data) == 20001
+    assert result.data["time"][-1] == pytest.approx(20.0, abs=1e-12)
+    assert_same_run(result, reference)
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_cosimulation_is_bit_identical_to_the_sampled_loop(runs, case) -> None:
+    result, reference = runs(case)
+    assert bit_identical(result.data, reference.data)
+
+
+def test_paper_formulation_violation_matches_the_sampled_loop(runs) -> None:
+    result, reference = runs(3, PAPER)
+    assert result.status == "violation"
+    assert 4.0 < result.violation_time < 4.5
+    assert_same_run(result, reference)
+    assert bit_identical(result.data, reference.data)
+    # the partial data end at the last communication point before the violation
+    assert result.data["time"][-1] == pytest.approx(result.violation_time - H, abs=1e-12)
+    # the message is the FMU's log text, with the time
+    assert "has left its band" in result.message
+    assert reference.message in result.message
+    assert f"t = {result.violation_time - H:.10g} s" in result.message
+    assert "fmi2DoStep of the controller returned discard" in result.message
+    assert len(result.messages) == 1
+    assert result.messages[0].startswith("[DISCARD] FIACController ")
+    assert reference.message in result.messages[0]
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_states_stay_inside_their_bands(runs, case) -> None:
+    margins = band_margins(runs(case)[0].data)
+    assert margins["x1"] > 0 and margins["x2"] > 0, margins
+
+
+# --------------------------------------------------------------------------------------------
+# Convergence to the continuous-time loop as h -> 0.
+
+
+def state_errors(result: SimulationResult, reference: SimulationResult) -> np.ndarray:
+    """|(x1, x2) - reference| at the result's communication points (reference every 1 ms)."""
+    every = round((result.data["time"][1] - result.data["time"][0]) / H)
+    ref = reference.data[::every]
+    assert len(ref) == len(result.data)
+    np.testing.assert_allclose(ref["time"], result.data["time"], rtol=0, atol=1e-9)
+    return np.hypot(result.data["x1"] - ref["x1"], result.data["x2"] - ref["x2"])
+
+
+def assert_converges(errors: list[float]) -> None:
+    """Each halving of h reduces the error by a factor between 1.5 and 5."""
+    for coarse, fine in itertools.pairwise(errors):
+        assert 1.5 < coarse / fine < 5, errors
+
+
+def test_max_error_shrinks_with_the_step_in_case_1(runs, continuous) -> None:
+    reference = continuous(1)
+    errors = [float(np.max(state_errors(runs(1, step_size=h)[0], reference))) for h in STEPS]
+    assert errors == pytest.approx([0.0552, 0.0194, 0.0050], abs=5e-4)
+    assert_converges(errors)
+
+
+def test_rms_error_shrinks_with_the_step_in_case_3(runs, continuous) -> None:
+    reference = continuous(3)
+    errors = [math.sqrt(float(np.mean(state_errors(runs(3, step_size=h)[0], reference) ** 2)))
+              for h in STEPS]
+    assert errors == pytest.approx([0.0155, 0.0075, 0.0026], abs=5e-4)
+    assert_converges(errors)
+
+
+# --------------------------------------------------------------------------------------------
+# Parameters.
+
+
+def test_unknown_parameter_lists_close_matches(cosim) -> None:
+    with pytest.raises(CosimError, match=r"unknown parameter 'k_0'; did you mean k0\?"):
+        cosim.run({"k_0": 5.0}, stop_time=0.01)
+    with pytest.raises(CosimError, match="did you mean disturbance_case"):
+        cosim.run({"disturbance": 2}, stop_time=0.01)
+    with pytest.raises(CosimError, match="did you mean gamma0, gamma_r"):
+        split_parameters({"gama0": 1.0})
+
+
+@pytest.mark.parametrize(("name", "value"), [
+    ("disturbance_case", True), ("disturbance_case", 2.5), ("disturbance_case", "2"),
+    ("formulation", 2**40), ("k0", True), ("k0", "5"), ("k0", None), ("use_rbfnn", 2),
+    ("use_rbfnn", 0.5), ("use_rbfnn", "yes"),
+])
+def test_value_of_the_wrong_type_is_refused(cosim, name, value) -> None:
+    kind = BY_NAME[name].kind
+    with pytest.raises(CosimError, match=f"parameter {name} is an FMI {kind}"):
+        cosim.run({name: value}, stop_time=0.01)
+
+
+def test_values_convertible_to_the_fmi_type_are_taken(cosim) -> None:
+    given = {"disturbance_case": 2.0, "formulation": np.int64(1), "k0": 5, "k1": np.float64(3),
+             "use_rbfnn": 0, "use_observer": np.bool_(False)}
+    plain = {"disturbance_case": 2, "formulation": 1, "k0": 5.0, "k1": 3.0, "use_rbfnn": False,
+             "use_observer": False}
+    result = cosim.run(given, stop_time=0.5)
+    assert result.ok
+    assert_same_run(result, sampled(plain, stop_time=0.5))
+
+
+@pytest.mark.parametrize(("name", "value", "fmu"), [
+    ("k0", -1.0, "FIACController"), ("disturbance_case", 7, "FIACPlant"),
+    ("B", 0.5, "FIACPlant"),
+])
+def test_out_of_range_value_ends_the_run_and_the_next_run_works(cosim, name, value,
+                                                                fmu) -> None:
+    failed = cosim.run({name: value}, stop_time=0.5)
+    assert failed.status == "error" and failed.violation_time is None
+    assert len(failed.data) == 0
+    expected = f"parameter {name} = {value!r} is outside its allowed range " \
+               f"{BY_NAME[name].range_text()}"
+    assert expected in failed.message
+    assert "fmi2ExitInitializationMode" in failed.message and "fatal" in failed.message
+    assert any(line.startswith(f"[ERROR] {fmu} ") and expected in line
+               for line in failed.messages), failed.messages
+    # the fatal instance is abandoned and replaced: the next run is a normal one
+    parameters = {"disturbance_case": 2, "k0": 5.0}
+    again = cosim.run(parameters, stop_time=0.5)
+    assert again.ok and again.messages == []
+    assert bit_identical(again.data, sampled(parameters, stop_time=0.5).data)
+
+
+def test_initial_state_outside_its_band_is_a_violation_at_the_start(cosim) -> None:
+    result = cosim.run({"x1_start": 7.5}, stop_time=0.5)
+    assert result.status == "violation" and result.violation_time == 0.0
+    assert "x1 = 7.5 has left its band (-2, 6)" in result.message
+    assert len(result.data) == 0
+    assert cosim.run(stop_time=0.1).ok
+
+
+# --------------------------------------------------------------------------------------------
+# Instances, reuse and the rest of the interface.
+
+
+def test_reuse_with_reset_reproduces_a_run_bit_for_bit(cosim) -> None:
+    first_parameters = {"disturbance_case": 2, "k0": 5.0, "formulation": PAPER}
+    first = cosim.run(first_parameters, stop_time=2.0)
+    instances = dict(cosim._instances)  # reused, not re-created, from here on
+    cosim.run({"disturbance_case": 1, "k1": 6.0, "use_phi_rho": False}, stop_time=1.0)
+    violated = cosim.run({"disturbance_case": 3, "formulation": PAPER}, stop_time=5.0)
+    assert violated.status == "violation"  # a discarded step, then a reset
+    again = cosim.run(first_parameters, stop_time=2.0)
+    assert first.ok and again.ok
+    assert bit_identical(first.data, again.data)
+    assert all(cosim._instances[role] is instance for role, instance in instances.items())
+
+
+def test_progress_is_reported_about_every_percent(cosim) -> None:
+    fractions: list[float] = []
+    assert cosim.run(stop_time=1.0, progress=fractions.append).ok
+    assert 95 <= len(fractions) <= 101
+    assert fractions == sorted(fractions) and fractions[-1] == 1.0
+
+
+def test_start_time_and_step_size(cosim) -> None:
+    options = {"start_time": 1.0, "stop_time": 1.5, "step_size": 5e-4}
+    result = cosim.run({"disturbance_case": 2}, **options)
+    assert result.data["time"][0] == 1.0 and len(result.data) == 1001
+    assert bit_identical(result.data, sampled({"disturbance_case": 2}, **options).data)
+    with pytest.raises(ValueError, match="not a whole number of steps"):
+        cosim.run(stop_time=1.0, step_size=3e-3)
+
+
+def test_result_is_written_by_fmpy(cosim, tmp_path) -> None:
+    result = cosim.run(stop_time=0.1)
+    path = tmp_path / "result.csv"
+    write_csv(str(path), result.data)
+    assert path.read_text().splitlines()[0] == ",".join(f'"{n}"' for n in ("time", *COLUMNS))
+    back = read_csv(str(path))
+    np.testing.assert_allclose(back["x1"], result.data["x1"], rtol=1e-12)
+
+
+def test_one_shot_simulate(fmu_paths) -> None:
+    parameters = {"disturbance_case": 3}
+    result = simulate(parameters, stop_time=0.5, plant_fmu=fmu_paths["plant"],
+                      controller_fmu=fmu_paths["controller"])
+    assert bit_identical(result.data, sampled(parameters, stop_time=0.5).data)
+
+
+def test_missing_fmu_says_how_to_build_it(tmp_path, fmu_paths) -> None:
+    with pytest.raises(CosimError, match=r"does not exist: build the FMUs with `python "
+                                         r"build_fmu.py`"):
+        CoSimulation(plant_fmu=tmp_path / "missing.fmu", controller_fmu=fmu_paths["controller"])
+
+
+def test_fmus_swapped_are_refused(fmu_paths) -> None:
+    with pytest.raises(CosimError, match="is not the plant FMU"):
+        CoSimulation(plant_fmu=fmu_paths["controller"], controller_fmu=fmu_paths["plant"])
+
+
+def test_closed_cosimulation_refuses_to_run(fmu_paths) -> None:
+    sim = CoSimulation(plant_fmu=fmu_paths["plant"], controller_fmu=fmu_paths["controller"])
+    assert sim.run(stop_time=0.01).ok
+    sim.close()
+    sim.close()  # idempotent
+    with pytest.raises(CosimError, match="closed"):
+        sim.run(stop_time=0.01)
+
+
+SIX_FAILING_RUNS = textwrap.dedent("""
+    import sys
+
+    import numpy as np
+
+    from fiac.cosim import CoSimulation, split_parameters
+    from fiac.simulate import simulate_sampled
+
+    failing = [{"k0": -1.0}, {"disturbance_case": 9}, {"x1_start": 7.5},
+               {"disturbance_case": 3, "formulation": 1}, {"B": 0.5}, {"formulation": 3}]
+    with CoSimulation(plant_fmu=sys.argv[1], controller_fmu=sys.argv[2]) as sim:
+        for parameters in failing:
+            result = sim.run(parameters, stop_time=5.0)
+            print(result.status, len(result.data), result.messages[0].split()[0], flush=True)
+        good = {"disturbance_case": 2}
+        result = sim.run(good, stop_time=1.0)
+        reference = simulate_sampled(*split_parameters(good), stop_time=1.0)
+        print("good run:", result.status, result.data.tobytes() == reference.data.tobytes())
+    print("closed")
+""")
+
+
+def test_six_failing_runs_leave_the_process_alive(fmu_paths) -> None:
+    done = subprocess.run(
+        [sys.executable, "-c", SIX_FAILING_RUNS, str(fmu_paths["plant"]),
+         str(fmu_paths["controller"])], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stdout + done.stderr
+    lines = done.stdout.splitlines()
+    assert lines[:6] == ["error 0 [ERROR]", "error 0 [ERROR]", "violation 0 [ERROR]",
+                         "violation 4213 [DISCARD]", "error 0 [ERROR]",
+                         "error 0 [ERROR]"], done.stdout
+    assert lines[6:] == ["good run: ok True", "closed"], done.stdout + done.stderr
+
+
+def test_log_messages_with_percent_signs_arrive_unchanged(fmu_paths) -> None:
+    """pythonfmu passes each message as a printf format; the master's logger (no fmpy proxy)
+    receives the wrapper's doubled '%' and undoes it."""
+    import gc
+
+    import fiac_fmi  # importable once an FMU is loaded (its resources are on sys.path)
+
+    with CoSimulation(plant_fmu=fmu_paths["plant"],
+                      controller_fmu=fmu_paths["controller"]) as sim:
+        assert sim.run(stop_time=0.01).ok  # a first run: no reset, one Python object
+        plant = sim._instances["plant"]
+        slaves = [o for o in gc.get_objects() if isinstance(o, fiac_fmi.FiacSlave)
+                  and o.instance_name == plant.name]
+        assert len(slaves) == 1
+        slaves[0].log("100% %s %d %n", fiac_fmi.Fmi2Status.warning)
+        plant.slave.getReal([0])  # the queue is flushed after a call
+        assert plant.log[-1][1:] == (1, f"FIACPlant {plant.name}: 100% %s %d %n")
