@@ -94,10 +94,10 @@ class FiacSlave(Fmi2Slave):
             debug: object = None) -> None:
         """Queue a message for the host's logger, prefixed with the model and instance name.
 
-        pythonfmu 0.7's binary hands every instance's messages to the logger callback of the
-        instance instantiated last in the process, hence the name in the text. It also passes
-        the message to the logger as its printf format (a literal ``%s`` there crashes the
-        host), so every ``%`` is doubled here.
+        The name lets a host that funnels several instances into one logger tell them apart
+        (fmpy's ``addLoggerProxy`` keeps a single Python logger per process, so whoever called
+        it last receives every proxied message). FMI 2.0 passes the message to the logger as
+        a printf format (a literal ``%s`` there can crash the host), so every ``%`` is doubled.
         """
         text = f"{self.modelName} {self.instance_name}: {msg}"
         super().log(text.replace("%", "%%"), status, category, debug)

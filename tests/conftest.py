@@ -46,11 +46,11 @@ _INSTANCE_NUMBERS = itertools.count()
 class LogRecorder:
     """fmi2CallbackFunctions whose logger records ``(status, category, message)``.
 
-    pythonfmu 0.7 sends the messages of every instance to the callbacks of the instance
-    instantiated last in the process, even after that instance was freed (if the host has freed
-    those callbacks by then, the process crashes). So one recorder (:data:`SESSION_LOG`) serves
-    every instance and lives as long as the process. Each FMU message starts with
-    "<model> <instance>: ", which :class:`InstanceLog` filters on.
+    fmpy's ``addLoggerProxy`` keeps one Python logger for the whole process (whoever calls it
+    last receives every proxied message), and a logger whose callbacks the host has freed
+    crashes the process when an FMU still logs through it. So one recorder
+    (:data:`SESSION_LOG`) serves every instance and lives as long as the process. Each FMU
+    message starts with "<model> <instance>: ", which :class:`InstanceLog` filters on.
     """
 
     messages: list[tuple[int, str, str]] = field(default_factory=list)
