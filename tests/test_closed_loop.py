@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -140,7 +141,7 @@ def test_sampled_loop_converges_to_the_continuous_reference():
         ref = reference.data[:: round(step / 1e-3)]
         errors.append(float(np.max(np.hypot(sampled.data["x1"] - ref["x1"],
                                             sampled.data["x2"] - ref["x2"]))))
-    for coarse, fine in zip(errors, errors[1:], strict=False):
+    for coarse, fine in itertools.pairwise(errors):
         assert 1.5 < coarse / fine < 5.0, errors
     assert errors[-1] < 0.01
 

@@ -188,11 +188,11 @@ def test_validation_names_the_parameter_value_and_range():
         FIACController({"rbf_width": 0.0})
     with pytest.raises(ParameterError, match=r"disturbance_case = 7 .*\{0 \(custom\)"):
         FIACPlant({"disturbance_case": 7})
-    with pytest.raises(ParameterError, match="unknown parameter 'k9'.*k0"):
+    with pytest.raises(ParameterError, match=r"unknown parameter 'k9'.*k0"):
         FIACController({"k9": 1.0})
     with pytest.raises(ParameterError, match="use_rbfnn"):
         FIACController({"use_rbfnn": 0.5})
-    with pytest.raises(ParameterError, match="alpha = nan"):
+    with pytest.raises(ParameterError, match=r"alpha = nan"):
         FIACController({"alpha": math.nan})
     with pytest.raises(ParameterError, match="formulation"):
         parameters.formulation_code("literal")
