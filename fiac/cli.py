@@ -357,6 +357,10 @@ def build_parser() -> argparse.ArgumentParser:
                           help="environment for C hosts (LD_PRELOAD, PYTHONHOME, PYTHONPATH)",
                           description=command_host_env.__doc__)
     host.set_defaults(handler=command_host_env)
+
+    from fiac.sweep import add_parser as add_sweep_parser
+
+    add_sweep_parser(sub, quiet, run)
     return parser
 
 

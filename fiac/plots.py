@@ -19,7 +19,8 @@ LABELS = {"x1": "$x_1$", "x2": "$x_2$", "u": "$u$", "epsv_hat": r"$\hat\varepsil
 _BANDS = {"x1": ("b1_lower", "b1_upper"), "x2": ("b2_lower", "b2_upper")}
 
 
-def _save(figure: plt.Figure, path: Path) -> Path:
+def save_figure(figure: plt.Figure, path: Path) -> Path:
+    """Write ``figure`` as a PNG (folders created) and close it."""
     path.parent.mkdir(parents=True, exist_ok=True)
     figure.tight_layout()
     # the number of axes travels in the PNG's text chunk, for tools and tests that check it
@@ -49,7 +50,7 @@ def state_figure(runs: Mapping[str, np.ndarray], state: str, path: Path, title: 
     figure, axes = plt.subplots(figsize=(7, 4))
     _state_axes(axes, runs, state)
     axes.set_title(title)
-    return _save(figure, path)
+    return save_figure(figure, path)
 
 
 def signals_figure(runs: Mapping[str, np.ndarray], names: tuple[str, ...], path: Path,
@@ -64,7 +65,7 @@ def signals_figure(runs: Mapping[str, np.ndarray], names: tuple[str, ...], path:
         axes.legend(loc="best", fontsize="small")
     np.atleast_1d(axes_list)[-1].set_xlabel("t [s]")
     figure.suptitle(title)
-    return _save(figure, path)
+    return save_figure(figure, path)
 
 
 def run_figure(data: np.ndarray, path: Path, title: str) -> Path:
@@ -77,4 +78,4 @@ def run_figure(data: np.ndarray, path: Path, title: str) -> Path:
     a3.set_xlabel("t [s]")
     a3.grid(alpha=0.3)
     figure.suptitle(title)
-    return _save(figure, path)
+    return save_figure(figure, path)

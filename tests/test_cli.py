@@ -135,7 +135,8 @@ def test_an_out_of_range_parameter_names_itself(models: str, capsys):
     assert "k0 = -1.0 is outside its allowed range [0, 1e+06]" in line
 
 
-@pytest.mark.parametrize("command", ["simulate", "cases", "compare", "crosscheck", "host-env"])
+@pytest.mark.parametrize("command", ["simulate", "cases", "compare", "crosscheck", "host-env",
+                                     "sweep"])
 def test_every_subcommand_has_help(command: str):
     result = subprocess.run([sys.executable, "-m", "fiac.cli", command, "--help"],
                             capture_output=True, text=True, timeout=60)

@@ -1,0 +1,229 @@
+"""``fiac sweep``: the Dask runs equal serial ones, violations are rows, bad specs are one line.
+
+One LocalCluster of two single-threaded worker processes serves the module (reached through
+``--scheduler``, so the FMU bytes travel to the workers as they would to a remote cluster); one
+test starts the command's own local cluster (``--workers 2``). Runs are 2-3 s long.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from pathlib import Path
+
+import numpy as np
+import pyarrow.csv as pacsv
+import pyarrow.parquet as pq
+import pytest
+
+from fiac import sweep
+from fiac.analysis import summary
+from fiac.cli import build_parser, main
+from fiac.cosim import CoSimulation
+from fiac.parameters import BY_NAME
+
+#: Columns that depend on the machine's speed, not on the run.
+TIMING = ("wall_time", "real_time_factor")
+
+
+@pytest.fixture(scope="module")
+def scheduler() -> str:
+    """The address of a LocalCluster with 2 worker processes, 1 thread each."""
+    from distributed import LocalCluster
+
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address=":0", silence_logs=logging.ERROR) as cluster:
+        yield cluster.scheduler_address
+
+
+@pytest.fixture(scope="module")
+def models(fmu_paths: dict[str, Path]) -> Path:
+    """The folder of the FMUs built for this session."""
+    assert fmu_paths["plant"].parent == fmu_paths["controller"].parent
+    return fmu_paths["plant"].parent
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _close_cache() -> None:
+    """Free the co-simulation that serial sweeps cache in this process."""
+    yield
+    sweep.close_cached_simulations()
+
+
+def _same(a: object, b: object) -> bool:
+    """Equal, NaN equal to NaN."""
+    if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
+        return True
+    return a == b
+
+
+def _worker_instances() -> list[str]:
+    """On a worker: the names of the FMU instances of its cached co-simulation(s)."""
+    return [instance.name for simulation in sweep._SIMULATIONS.values()
+            for instance in simulation._instances.values() if instance is not None]
+
+
+def test_grid_on_two_workers_equals_a_serial_run(scheduler, models, tmp_path, capsys) -> None:
+    out = tmp_path / "grid.parquet"
+    code = main(["sweep", "--scheduler", scheduler, "--models", str(models), "--case", "0",
+                 "--grid", "d1_amplitude=0:0.5:3", "--grid", "k1=2:6:2", "--stop-time", "2",
+                 "--chunk-size", "2", "--output", str(out)])
+    captured = capsys.readouterr()
+    assert code == 0, captured.err
+    assert "d1_amplitude=0.25 k1=6" in captured.out  # the table head
+    rows = pq.read_table(out).to_pylist()
+    assert [row["run"] for row in rows] == list(range(6))
+    assert [(row["d1_amplitude"], row["k1"]) for row in rows] == [
+        (a, k) for a in (0.0, 0.25, 0.5) for k in (2.0, 6.0)]
+    with CoSimulation(models / "FIACPlant.fmu", models / "FIACController.fmu") as simulation:
+        for row in rows:
+            result = simulation.run({"disturbance_case": 0, "d1_amplitude": row["d1_amplitude"],
+                                     "k1": row["k1"]}, stop_time=2.0, step_size=1e-3)
+            expected = summary(result)
+            assert expected["status"] == "ok"
+            for name, value in expected.items():
+                if name not in TIMING:
+                    assert _same(row[name], value), (row["run"], name, row[name], value)
+            assert row["min_margin"] == min(expected["margin_x1"], expected["margin_x2"])
+    # Each worker loaded the FMUs once and reused its first two instances (fmi2Reset).
+    from distributed import Client
+
+    with Client(scheduler) as client:
+        instances = client.run(_worker_instances)
+    assert len(instances) == 2
+    for names in instances.values():
+        assert sorted(names) == ["controller2", "plant1"]
+
+
+def test_violations_are_rows_and_the_sweep_completes(models, tmp_path, capsys) -> None:
+    out, png = tmp_path / "violations.csv", tmp_path / "heat.png"
+    code = main(["sweep", "--workers", "2", "--models", str(models), "--formulation", "paper",
+                 "--case", "0", "--grid", "d1_amplitude=0:10:3", "--grid", "k2=5:10:2",
+                 "--stop-time", "3", "--output", str(out), "--plot", str(png)])
+    captured = capsys.readouterr()
+    assert code == 0, captured.err
+    assert "6 runs" in captured.out and "2 ok, 4 violation, 0 error" in captured.out
+    rows = pacsv.read_csv(out).to_pylist()
+    assert [row["status"] for row in rows] == ["ok"] * 2 + ["violation"] * 4
+    assert all(row["violation_time"] is None for row in rows[:2])
+    # The paper formulation leaves the band earlier the larger d1 is.
+    assert 1.0 < rows[4]["violation_time"] < rows[2]["violation_time"] < 3.0
+    assert all("has left its band" in row["message"] for row in rows[2:])
+    assert png.stat().st_size > 10_000
+
+
+def test_a_run_that_raises_is_an_error_row(models) -> None:
+    fmus = sweep.FmuFiles.read(models)
+    done = sweep.run_chunk(fmus, "fiac", 0.5, 1e-3, [(0, {"no_such_parameter": 1.0}),
+                                                     (1, {"k1": 5.0})])
+    assert [index for index, _ in done] == [0, 1]
+    assert done[0][1]["status"] == "error"
+    assert "no_such_parameter" in done[0][1]["message"]
+    assert done[1][1]["status"] == "ok"
+
+
+def test_spec_file_merged_with_the_command_line(models, tmp_path) -> None:
+    spec_file = tmp_path / "sweep.toml"
+    spec_file.write_text("""
+stop_time = 0.5
+samples = 2
+seed = 7
+
+[grid]
+disturbance_case = "0:3:3"       # rounded: 0, 2 (from 1.5), 3
+use_rbfnn = [true, false]
+
+[random]
+B = { low = 1.5, high = 2.5 }
+d1_amplitude = [0.0, 1.0]
+
+[set]
+formulation = "paper"
+k1 = 3
+""")
+    args = build_parser().parse_args(["sweep", "--spec", str(spec_file), "--set", "k1=4",
+                                      "--grid", "d1_amplitude=0.1,0.2"])
+    spec = sweep.spec_from_args(args)
+    assert spec.grid == {"disturbance_case": [0, 2, 3], "use_rbfnn": [True, False],
+                         "d1_amplitude": [0.1, 0.2]}
+    assert spec.random == {"B": (1.5, 2.5)}  # d1_amplitude moved to the grid
+    assert spec.fixed == {"formulation": 1, "k1": 4.0}
+    assert (spec.samples, spec.seed, spec.stop_time, spec.step_size) == (2, 7, 0.5, 1e-3)
+    runs = spec.runs()
+    assert len(runs) == len(spec) == 3 * 2 * 2 * 2
+    assert runs[5].values == {"disturbance_case": 0, "use_rbfnn": False, "d1_amplitude": 0.1,
+                              "B": np.random.default_rng([7, 5]).uniform(1.5, 2.5)}
+    assert spec.cell(5) == (0, 1, 0)
+    assert len({run.values["B"] for run in runs}) == len(runs)  # drawn per run
+    # A different --stop-time wins over the file's; the default does not.
+    args = build_parser().parse_args(["sweep", "--spec", str(spec_file), "--stop-time", "2"])
+    assert sweep.spec_from_args(args).stop_time == 2.0
+
+
+def test_serial_sweep_without_dask(models, tmp_path, capsys) -> None:
+    out = tmp_path / "serial.csv"
+    code = main(["sweep", "--workers", "0", "--models", str(models), "--random",
+                 "disturbance_case=1:3", "--random", "k2=5:15", "--samples", "3", "--seed",
+                 "1", "--stop-time", "0.5", "--output", str(out), "--quiet"])
+    assert code == 0
+    assert capsys.readouterr().out == ""
+    rows = pacsv.read_csv(out).to_pylist()
+    assert [row["status"] for row in rows] == ["ok"] * 3
+    assert all(row["disturbance_case"] in (1, 2, 3) and 5 <= row["k2"] < 15 for row in rows)
+    assert {row["seed"] for row in rows} == {1}
+
+
+@pytest.mark.parametrize(("arguments", "expected"), [
+    (["--grid", "d1_amplitud=0:1:3"], "unknown parameter 'd1_amplitud'; did you mean "
+                                      "d1_amplitude"),
+    (["--random", "gama0=1:2"], "did you mean gamma0"),
+    (["--grid", "k1=0:1:0"], "N = 0 gives an empty range"),
+    (["--grid", "k1=0:1:2.5"], "N must be a whole number"),
+    (["--random", "k1=5:1"], "LOW = 5.0 is greater than HIGH = 1.0"),
+    (["--grid", "k1"], "--grid k1: expected NAME=START:STOP:N"),
+    (["--grid", "=0:1:3"], "expected NAME=START:STOP:N"),
+    (["--random", "k1="], "--random k1=: expected NAME=LOW:HIGH"),
+    (["--grid", "k1=0:1"], "expected START:STOP:N or a list"),
+    (["--random", "k1=a:b"], "k1 takes a Real in [0, 1e+06], not 'a'"),
+    (["--grid", "k1=-1:1:3"], "k1 takes a Real in [0, 1e+06], not '-1'"),
+    (["--grid", "formulation=1:3:3"], "formulation takes a Integer in {1 (paper)"),
+    (["--set", "k9=1"], "unknown parameter 'k9'"),
+    (["--grid", "k1=1:2:2", "--set", "k1=3"], "k1 in both grid and set"),
+    (["--samples", "3"], "would repeat identical runs"),
+    (["--random", "k1=1:2", "--samples", "0"], "samples must be at least 1"),
+    (["--stop-time", "0.0105", "--step-size", "0.01"], "not a whole number of steps"),
+    (["--output", "results.txt"], "the extension must be one of .parquet, .pq, .csv"),
+    (["--plot", "map.png", "--grid", "k1=1:2:2"], "two --grid parameters"),
+    (["--scheduler", "tcp://127.0.0.1:1", "--workers", "2"], "leave it out with --scheduler"),
+    (["--spec", "no-such-file.toml"], "cannot read no-such-file.toml"),
+    (["--samples", "many"], "argument --samples: invalid int value: 'many'"),
+])
+def test_a_bad_spec_is_one_line_and_exit_1(arguments, expected, capsys) -> None:
+    assert main(["sweep", *arguments]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("fiac sweep: error: "), err
+    assert expected in err
+
+
+@pytest.mark.parametrize(("text", "expected"), [
+    ("stop_tim = 3\n", "unknown key stop_tim"),
+    ("[grid]\nk1 = 3\n", "[grid] k1: expected \"START:STOP:N\""),
+    ("[grid]\nk1 = []\n", "an empty list of values"),
+    ("[random]\nkk1 = [0, 1]\n", "unknown parameter 'kk1'; did you mean k1"),
+    ("[set]\nuse_rbfnn = 2\n", "use_rbfnn takes a Boolean in {false, true}, not 2"),
+    ("samples = 1.5\n", "samples must be an integer, not 1.5"),
+    ("[grid\n", "not valid TOML"),
+])
+def test_a_bad_spec_file_is_one_line_and_exit_1(text, expected, tmp_path, capsys) -> None:
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    assert main(["sweep", "--spec", str(path)]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and expected in err, err
+
+
+def test_integer_grid_values_are_rounded() -> None:
+    parameter = BY_NAME["disturbance_case"]
+    assert sweep._grid(parameter, "0:3:7", "test") == [0, 1, 2, 3]
+    assert sweep._grid(BY_NAME["use_observer"], "false:true:3", "test") == [False, True]
+    assert sweep._grid(BY_NAME["formulation"], "paper,corrected", "test") == [1, 2]
