@@ -1,4 +1,5 @@
-"""Build the FMI 2.0 co-simulation FMUs models/FIACController.fmu and models/FIACPlant.fmu.
+"""Build the FMI 2.0 co-simulation FMUs models/FIACController.fmu and models/FIACPlant.fmu,
+and the SSP package models/FIACLoop.ssp of the closed loop.
 
 Usage: ``python build_fmu.py [OUTPUT_DIR]`` (idempotent, no network). Each FMU is built by
 pythonfmu from its script in ``fmu_src/`` and carries in ``resources/`` the shared wrapper
@@ -6,7 +7,8 @@ module ``fmu_src/fiac_fmi.py`` and the standard-library-only part of the :mod:`f
 (:data:`SHIPPED_MODULES`; the build fails if one of them imports anything else). The
 modelDescription.xml written by pythonfmu is then completed from :mod:`fiac.parameters`:
 units and UnitDefinitions, min/max of the parameters, ModelStructure (output dependencies and
-InitialUnknowns), DefaultExperiment and the FMU-state capabilities.
+InitialUnknowns), DefaultExperiment and the FMU-state capabilities. The SSP package holds both
+FMUs, their connections and one parameter set per case of Table 2 (:mod:`fiac.ssp`).
 """
 
 from __future__ import annotations
@@ -241,9 +243,12 @@ def _rewrite_model_description(fmu_file: Path, fmu: str) -> None:
 # Building.
 
 def build(output_dir: str | Path = "models") -> list[Path]:
-    """Build both FMUs into ``output_dir`` (relative paths are taken from the repository root)
-    and return their paths."""
+    """Build both FMUs and the SSP package of the closed loop (:func:`fiac.ssp.write_ssp`)
+    into ``output_dir`` (relative paths are taken from the repository root); return their
+    paths, the FMUs first."""
     from pythonfmu.builder import FmuBuilder
+
+    from fiac.ssp import SSP_NAME, write_ssp
 
     output_dir = Path(output_dir)
     if not output_dir.is_absolute():
@@ -267,6 +272,8 @@ def build(output_dir: str | Path = "models") -> list[Path]:
                 **CAPABILITIES))
             _rewrite_model_description(result, fmu)
             built.append(result)
+    fmus = dict(zip(SCRIPTS, built, strict=True))
+    built.append(write_ssp(fmus["plant"], fmus["controller"], output_dir / SSP_NAME))
     return built
 
 

@@ -14,7 +14,7 @@ called on it at all (pythonfmu 0.7 can crash the host then). A fatal instance is
 abandoned - kept referenced for the life of the process so its ctypes objects are never
 collected - and a new one instantiated for the next run.
 
-Logging: the instances log to one process-wide callback structure (:data:`_LOG`) that sorts
+Logging: the instances log to one process-wide callback structure (:data:`LOG`) that sorts
 the messages by instance name. It does not go through fmpy's ``addLoggerProxy``: that proxy
 keeps a single static Python logger for the whole process (whoever calls ``addLoggerProxy``
 last receives the messages of every proxied instance, the master's included), and it would
@@ -73,7 +73,7 @@ DISCARD, ERROR, FATAL = 2, 3, 4
 STATUS_LABELS = ("OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING")
 
 #: The wrappers' text for a state that reached its band (fiac.errors.ConstraintViolation).
-_VIOLATION = re.compile(r"t = (\S+) s: \w+ = \S+ has left its band")
+VIOLATION_PATTERN = re.compile(r"t = (\S+) s: \w+ = \S+ has left its band")
 
 #: Largest value an fmi2Integer (a C int) holds.
 _INT32 = (-(2**31), 2**31 - 1)
@@ -131,7 +131,7 @@ class _LogRouter:
         self.sinks.pop(name, None)
 
 
-_LOG = _LogRouter()
+LOG = _LogRouter()
 
 #: Instances that returned fmi2Fatal: never called again, never collected.
 _ABANDONED: list[FMU2Slave] = []
@@ -185,11 +185,11 @@ class _Fmu:
         slave = FMU2Slave(guid=self.description.guid, unzipDirectory=str(self.directory),
                           modelIdentifier=self.description.coSimulation.modelIdentifier,
                           instanceName=name)
-        log = _LOG.attach(name)
+        log = LOG.attach(name)
         try:
-            slave.instantiate(loggingOn=True, callbacks=_LOG.callbacks)
+            slave.instantiate(loggingOn=True, callbacks=LOG.callbacks)
         except Exception as error:
-            _LOG.detach(name)
+            LOG.detach(name)
             raise CosimError(f"cannot instantiate {self.path}: {error}") from error
         return _Instance(self, slave, name, log)
 
@@ -226,7 +226,7 @@ class _Instance:
     def release(self) -> None:
         """End the instance as FMI 2.0 allows from its state: terminate (if it was stepping)
         and free it; a fatal instance is abandoned untouched."""
-        _LOG.detach(self.name)
+        LOG.detach(self.name)
         if self.state in ("stepping", "discarded"):
             try:
                 self.slave.terminate()
@@ -489,23 +489,23 @@ def _failure(instance: _Instance, error: FMICallException, t: float,
     logged = instance.errors()
     text = "\n".join(logged) if logged else "(the FMU logged no message)"
     message = (f"t = {t:.10g} s: {error.function} of the {instance.fmu.role} returned "
-               f"{_label(error.status).lower()}: {text}")
+               f"{status_label(error.status).lower()}: {text}")
     end = t + step_size if error.function == "fmi2DoStep" else t
     for line in logged:
-        found = _VIOLATION.search(line)
+        found = VIOLATION_PATTERN.search(line)
         if found:
-            return "violation", message, _violation_time(float(found.group(1)), end)
+            return "violation", message, logged_violation_time(float(found.group(1)), end)
     return "error", message, None
 
 
-def _violation_time(logged: float, end: float) -> float:
+def logged_violation_time(logged: float, end: float) -> float:
     """The time of a band violation. The FMU logs it to 6 digits; when that is the end of the
     failed step (or the start time, at initialisation) it is ``end`` exactly, as the core
     computes it; else (on an inner substep) the logged value."""
     return end if math.isclose(logged, end, rel_tol=1e-5, abs_tol=1e-9) else logged
 
 
-def _label(status: int) -> str:
+def status_label(status: int) -> str:
     """fmpy's label of an FMI status ("ERROR", ...)."""
     return STATUS_LABELS[status] if 0 <= status < len(STATUS_LABELS) else str(status)
 
@@ -515,7 +515,7 @@ def _messages(*instances: _Instance) -> list[str]:
     ("[ERROR] ...")."""
     records = sorted(record for instance in instances
                      for record in instance.log[instance.log_start:])
-    return [f"[{_label(status)}] {text}" for _, status, text in records]
+    return [f"[{status_label(status)}] {text}" for _, status, text in records]
 
 
 def simulate(parameters: Mapping[str, object] | None = None, stop_time: float = 20.0,

@@ -3,7 +3,9 @@
 An engine is ``run(parameters, stop_time, step_size, progress) -> SimulationResult`` with the
 flat parameter mapping of :func:`fiac.cosim.split_parameters` and the columns of
 :data:`fiac.simulate.COLUMNS`. ``fiac`` is the project's own fmpy master (Gauss-Seidel);
-``inprocess`` is the same loop without FMI (the sampled simulator of the core).
+``inprocess`` is the same loop without FMI (the sampled simulator of the core). ``fmpy-ssp``
+(fmpy's SSP master, :mod:`fiac.ssp`) and ``libcosim`` (:mod:`fiac.libcosim_engine`) run
+models/FIACLoop.ssp with their own Jacobi-like fixed-step algorithms.
 """
 
 from __future__ import annotations
@@ -64,13 +66,22 @@ def fmu_paths(models: Path | None = None) -> tuple[Path | None, Path | None]:
 
 
 def engine(name: str, models: Path | None = None) -> Engine:
-    """A new engine by name (see :data:`ENGINE_NAMES`), using the FMUs in ``models``."""
+    """A new engine by name (see :data:`ENGINE_NAMES`), using the FMUs (and FIACLoop.ssp) in
+    ``models``."""
     if name == "fiac":
         return MasterEngine(models)
     if name == "inprocess":
         return in_process
+    if name == "fmpy-ssp":
+        from fiac.ssp import FmpySspEngine
+
+        return FmpySspEngine(models)
+    if name == "libcosim":
+        from fiac.libcosim_engine import LibcosimEngine
+
+        return LibcosimEngine(models)
     raise ValueError(f"unknown engine {name!r}; choose one of {', '.join(ENGINE_NAMES)}")
 
 
 #: The engines the command line offers.
-ENGINE_NAMES = ("fiac", "inprocess")
+ENGINE_NAMES = ("fiac", "inprocess", "fmpy-ssp", "libcosim")

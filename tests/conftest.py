@@ -323,3 +323,31 @@ def cosim(fmu_paths: dict[str, Path]) -> Iterable[object]:
     with CoSimulation(plant_fmu=fmu_paths["plant"],
                       controller_fmu=fmu_paths["controller"]) as simulation:
         yield simulation
+
+
+@pytest.fixture(scope="session")
+def ssp_path(fmu_paths: dict[str, Path]) -> Path:
+    """The SSP package of the session's build (build_fmu.build writes it beside the FMUs)."""
+    from fiac.ssp import SSP_NAME
+
+    return fmu_paths["plant"].with_name(SSP_NAME)
+
+
+@pytest.fixture(scope="session")
+def master_run(fmu_paths: dict[str, Path]) -> Iterable[Callable[..., object]]:
+    """``master_run(case, stop_time=20.0, step_size=1e-3)``: the fiac master's run of a case
+    of Table 2 (default controller), computed once per session and shared by the modules
+    that compare other masters with it."""
+    from fiac.cosim import CoSimulation
+
+    cache: dict[tuple[int, float, float], object] = {}
+    with CoSimulation(plant_fmu=fmu_paths["plant"],
+                      controller_fmu=fmu_paths["controller"]) as simulation:
+
+        def run(case: int, stop_time: float = 20.0, step_size: float = 1e-3) -> object:
+            key = (case, stop_time, step_size)
+            if key not in cache:
+                cache[key] = simulation.run({"disturbance_case": case}, stop_time, step_size)
+            return cache[key]
+
+        yield run

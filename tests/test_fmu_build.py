@@ -187,12 +187,16 @@ def test_base_units() -> None:
     assert build_fmu.base_unit_exponents("degC") == {}
 
 
+#: What build_fmu.build writes.
+BUILT = ["FIACController.fmu", "FIACLoop.ssp", "FIACPlant.fmu"]
+
+
 def test_build_is_idempotent(tmp_path: Path) -> None:
     first = build_fmu.build(tmp_path)
     second = build_fmu.build(tmp_path)
     assert first == second
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["FIACController.fmu", "FIACPlant.fmu"]
-    for path in second:
+    assert sorted(p.name for p in tmp_path.iterdir()) == BUILT
+    for path in second[:2]:  # the FMUs come first, the SSP package last
         assert validate_fmu(str(path)) == []
 
 
@@ -201,4 +205,4 @@ def test_build_script_command_line(tmp_path: Path) -> None:
                             capture_output=True, text=True, timeout=120,
                             cwd=build_fmu.ROOT)
     assert result.returncode == 0, result.stderr
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["FIACController.fmu", "FIACPlant.fmu"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == BUILT

@@ -1,0 +1,629 @@
+"""The closed loop as an SSP 1.0 package, and fmpy's SSP master as an engine.
+
+:func:`write_ssp` writes ``models/FIACLoop.ssp`` (``python build_fmu.py`` calls it):
+
+* ``SystemStructure.ssd``: the system ``FIACLoop`` with the components ``plant`` and
+  ``controller`` (their FMUs under ``resources/``), a connector for every input and output of
+  each FMU, the connections of the loop (every input of one FMU fed by the output of the same
+  name of the other: plant.x1 -> controller.x1, plant.x2 -> controller.x2,
+  controller.u -> plant.u), a DefaultExperiment taken from the FMUs' own and a system-level
+  ParameterBinding to ``resources/case1.ssv``;
+* ``resources/case1.ssv`` .. ``case3.ssv``: one parameter set per case of Table 2, naming
+  every parameter of both FMUs (``plant.B``, ``controller.k0``, ...): the disturbance case and
+  its amplitudes and frequencies from :data:`fiac.disturbances.TABLE_2`, everything else at
+  its declared default (:mod:`fiac.parameters`).
+
+:func:`schema_errors` checks the package against the SSP 1.0 schemas that fmpy ships.
+
+:class:`FmpySspEngine` runs the package with ``fmpy.ssp.simulation.simulate_ssp``: a fixed
+step Jacobi loop (both FMUs step from the values of the previous communication point, then
+the connections are copied), so the controller sees x(t_k) where the fiac master
+(Gauss-Seidel) gives it x(t_k + h). What fmpy does differently, read in its sources
+(fmpy 0.3.32) and handled here:
+
+* parameter values come only from the parameter set passed to ``simulate_ssp``; the .ssd's
+  ParameterBindings are parsed but not applied. The engine builds that set from the flat
+  parameter mapping;
+* Boolean values are applied as ``value != 0.0``: the strings ``read_ssv`` returns ("false")
+  all become true. :func:`typed_parameter_set` converts a set read from an .ssv first;
+* every connector starts at 0.0 and the connections are copied only after a step, so in the
+  first step the plant gets u = 0 and the controller x = (0, 0), and the controller is
+  initialised with its inputs' start values (which are the plant's default x(0));
+* a row is stamped with the time at the start of its step although it holds the values at
+  its end, and there is no row for the start time; the engine stamps it with the end;
+* on a failing FMU call ``simulate_ssp`` raises and returns nothing, leaving the instances
+  unfreed, and it instantiates the FMUs with logging off (they then send no message): the
+  engine gives it a subclass of fmpy's FMU2Slave that logs, records the outputs (so the rows
+  reached are kept), reports progress and lets the engine release the instances.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import tempfile
+import time
+import zipfile
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from unittest import mock
+from xml.etree import ElementTree as ET
+
+import numpy as np
+
+from fiac.disturbances import TABLE_2
+from fiac.parameters import BY_NAME, CONTROLLER, PLANT, Parameter, Value, defaults, signals
+from fiac.simulate import (
+    COLUMNS,
+    CONTROLLER_OUTPUTS,
+    PLANT_OUTPUTS,
+    SimulationResult,
+    communication_points,
+    result_dtype,
+)
+
+#: Where ``python build_fmu.py`` puts the package.
+MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
+SSP_NAME = "FIACLoop.ssp"
+DEFAULT_SSP = MODELS_DIR / SSP_NAME
+SYSTEM_NAME = "FIACLoop"
+#: The components of the system, in the order fmpy steps them, and their FMUs' file names.
+FMU_FILES = {PLANT: "FIACPlant.fmu", CONTROLLER: "FIACController.fmu"}
+#: The cases of Table 2, one parameter set each: ``resources/case<N>.ssv``.
+CASES = tuple(TABLE_2)
+#: The parameter set the .ssd binds (the FMUs' defaults are case 1 too).
+BOUND_CASE = 1
+
+NAMESPACES = {
+    "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+    "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+    "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+    "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
+}
+#: The schemas fmpy ships (SSP 1.0), per file suffix of the package.
+SCHEMAS = {".ssd": "SystemStructureDescription.xsd",
+           ".ssv": "SystemStructureParameterValues.xsd"}
+#: The type of an OSP annotation, which libcosim reads for its fixed step.
+OSP_ANNOTATION = "com.opensimulationplatform"
+#: Fixed timestamp of the package's zip entries, so that equal content gives equal bytes.
+_ZIP_TIME = (2024, 1, 1, 0, 0, 0)
+
+Progress = Callable[[float], object]
+
+
+def case_file(case: int) -> str:
+    """The path inside the package of the parameter set of ``case``."""
+    return f"resources/case{case}.ssv"
+
+
+def _tag(prefix: str, name: str) -> str:
+    return f"{{{NAMESPACES[prefix]}}}{name}"
+
+
+def _text(value: Value) -> str:
+    """A parameter value as SSP writes it (xs:double, xs:int, xs:boolean)."""
+    if isinstance(value, bool):
+        return str(value).lower()
+    return str(value) if isinstance(value, int) else repr(float(value))
+
+
+def _xml(root: ET.Element) -> bytes:
+    for prefix, uri in NAMESPACES.items():  # the prefixes libcosim's parser expects
+        ET.register_namespace(prefix, uri)
+    ET.indent(root, space="  ")
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"
+
+
+# --------------------------------------------------------------------------------------------
+# Writing the package.
+
+
+def case_parameters(case: int) -> dict[str, Value]:
+    """Every parameter of both FMUs for ``case`` of Table 2, by flat name: the case and its
+    disturbance (amplitudes and frequencies, which the plant takes from Table 2 anyway), the
+    rest at its declared default."""
+    values: dict[str, Value] = {name: value for fmu in FMU_FILES
+                                for name, value in defaults(fmu).items()}
+    values["disturbance_case"] = case
+    values.update(TABLE_2[case]._asdict())
+    return values
+
+
+def qualified_name(name: str) -> str:
+    """The name of a parameter relative to the system: ``<component>.<parameter>``."""
+    return f"{BY_NAME[name].fmu}.{name}"
+
+
+def parameter_set_xml(name: str, values: Mapping[str, Value]) -> bytes:
+    """An .ssv file: the ParameterSet ``name`` with ``values`` (flat names, all declared)."""
+    root = ET.Element(_tag("ssv", "ParameterSet"), version="1.0", name=name)
+    parameters = ET.SubElement(root, _tag("ssv", "Parameters"))
+    for parameter_name, value in values.items():
+        declared: Parameter = BY_NAME[parameter_name]
+        element = ET.SubElement(parameters, _tag("ssv", "Parameter"),
+                                name=qualified_name(parameter_name))
+        ET.SubElement(element, _tag("ssv", declared.kind), value=_text(declared.check(value)))
+    return _xml(root)
+
+
+def connections() -> list[tuple[str, str, str, str]]:
+    """(start component, output, end component, input): each input of one FMU is fed by the
+    output of the same name of the other."""
+    result = []
+    for end in FMU_FILES:
+        for signal in signals(end, "input"):
+            starts = [fmu for fmu in FMU_FILES if fmu != end and
+                      signal.name in {s.name for s in signals(fmu, "output")}]
+            if len(starts) != 1:
+                raise ValueError(f"input {end}.{signal.name} is fed by {len(starts)} outputs")
+            result.append((starts[0], signal.name, end, signal.name))
+    return result
+
+
+def system_structure_xml(experiment: tuple[float, float, float]) -> bytes:
+    """The SystemStructure.ssd; ``experiment`` is (start time, stop time, step size)."""
+    start, stop, step = experiment
+    root = ET.Element(_tag("ssd", "SystemStructureDescription"), version="1.0",
+                      name=SYSTEM_NAME, generationTool="fiac (fiac.ssp.write_ssp)")
+    system = ET.SubElement(root, _tag("ssd", "System"), name=SYSTEM_NAME,
+                           description="FIAC controller and its plant in closed loop")
+    bindings = ET.SubElement(system, _tag("ssd", "ParameterBindings"))
+    ET.SubElement(bindings, _tag("ssd", "ParameterBinding"), source=case_file(BOUND_CASE))
+    elements = ET.SubElement(system, _tag("ssd", "Elements"))
+    for fmu, file_name in FMU_FILES.items():
+        component = ET.SubElement(elements, _tag("ssd", "Component"), name=fmu,
+                                  type="application/x-fmu-sharedlibrary",
+                                  source=f"resources/{file_name}")
+        connectors = ET.SubElement(component, _tag("ssd", "Connectors"))
+        for causality in ("input", "output"):
+            for signal in signals(fmu, causality):
+                connector = ET.SubElement(connectors, _tag("ssd", "Connector"),
+                                          name=signal.name, kind=causality)
+                ET.SubElement(connector, _tag("ssc", "Real"))
+    links = ET.SubElement(system, _tag("ssd", "Connections"))
+    for start_element, start_connector, end_element, end_connector in connections():
+        ET.SubElement(links, _tag("ssd", "Connection"), startElement=start_element,
+                      startConnector=start_connector, endElement=end_element,
+                      endConnector=end_connector)
+    default = ET.SubElement(root, _tag("ssd", "DefaultExperiment"), startTime=repr(start),
+                            stopTime=repr(stop))
+    annotation = ET.SubElement(ET.SubElement(default, _tag("ssd", "Annotations")),
+                               _tag("ssc", "Annotation"), type=OSP_ANNOTATION)
+    algorithm = ET.SubElement(annotation, _tag("osp", "Algorithm"))
+    ET.SubElement(algorithm, _tag("osp", "FixedStepAlgorithm"), baseStepSize=repr(step))
+    return _xml(root)
+
+
+def default_experiment(fmu: str | Path) -> tuple[float, float, float]:
+    """(start time, stop time, step size) of the DefaultExperiment of an FMU."""
+    from fmpy import read_model_description
+
+    experiment = read_model_description(str(fmu), validate=False).defaultExperiment
+    if experiment is None or None in (experiment.startTime, experiment.stopTime,
+                                      experiment.stepSize):
+        raise ValueError(f"{fmu} has no complete DefaultExperiment")
+    return (float(experiment.startTime), float(experiment.stopTime),
+            float(experiment.stepSize))
+
+
+def write_ssp(plant_fmu: str | Path, controller_fmu: str | Path, path: str | Path) -> Path:
+    """Write the SSP package of the closed loop (module docstring) to ``path``; return it."""
+    path = Path(path)
+    fmus = {PLANT: Path(plant_fmu), CONTROLLER: Path(controller_fmu)}
+    files: dict[str, bytes] = {
+        "SystemStructure.ssd": system_structure_xml(default_experiment(fmus[PLANT])),
+        **{f"resources/{FMU_FILES[fmu]}": fmus[fmu].read_bytes() for fmu in FMU_FILES},
+        **{case_file(case): parameter_set_xml(f"case{case}", case_parameters(case))
+           for case in CASES},
+    }
+    temporary = path.with_suffix(".ssp.tmp")
+    with zipfile.ZipFile(temporary, "w", zipfile.ZIP_DEFLATED) as archive:
+        for name, data in files.items():
+            archive.writestr(zipfile.ZipInfo(name, _ZIP_TIME), data,
+                             compress_type=zipfile.ZIP_DEFLATED)
+    temporary.replace(path)
+    return path
+
+
+def schema_errors(ssp: str | Path) -> list[str]:
+    """Problems of the package's .ssd and .ssv files against fmpy's SSP 1.0 schemas, as
+    "file:line: message" (empty if all are valid)."""
+    import fmpy.ssp
+    from lxml import etree
+
+    schema_dir = Path(fmpy.ssp.__file__).parent / "schema"
+    schemas = {suffix: etree.XMLSchema(file=str(schema_dir / name))
+               for suffix, name in SCHEMAS.items()}
+    errors = []
+    with zipfile.ZipFile(ssp) as archive:
+        for name in archive.namelist():
+            schema = schemas.get(Path(name).suffix)
+            if schema is None:
+                continue
+            document = etree.fromstring(archive.read(name))
+            if not schema.validate(document):
+                errors += [f"{name}:{e.line}: {e.message}" for e in schema.error_log]
+    return errors
+
+
+# --------------------------------------------------------------------------------------------
+# What the engines share.
+
+
+def parameter_values(parameters: Mapping[str, object] | None,
+                     ) -> dict[str, dict[str, Value]]:
+    """The flat parameter mapping by component, each value checked against its declaration.
+
+    Raises :class:`fiac.cosim.CosimError` for an unknown name and
+    :class:`fiac.errors.ParameterError` for a value of the wrong type or out of range, before
+    any FMU is touched.
+    """
+    from fiac.cosim import split_parameters
+
+    plant, controller = split_parameters(parameters)
+    return {fmu: {name: BY_NAME[name].check(value) for name, value in values.items()}
+            for fmu, values in ((PLANT, plant), (CONTROLLER, controller))}
+
+
+def sampled_data(values: np.ndarray, start_time: float, step_size: float) -> np.ndarray:
+    """A result array from ``values`` (one row per communication point from ``start_time``,
+    the columns of :data:`fiac.simulate.COLUMNS`): ``time`` is t0 + k·h, as the master's."""
+    values = np.asarray(values, dtype=np.float64).reshape(-1, len(COLUMNS))
+    data = np.zeros(len(values), dtype=result_dtype())
+    data["time"] = start_time + step_size * np.arange(len(values))
+    for index, name in enumerate(COLUMNS):
+        data[name] = values[:, index]
+    return data
+
+
+def failure_status(texts: list[str], end: float) -> tuple[str, float | None]:
+    """("violation", time) if an FMU message says that a state left its band (the time to
+    the precision the master gives), else ("error", None); ``end`` is the end of the failed
+    step."""
+    from fiac.cosim import VIOLATION_PATTERN, logged_violation_time
+
+    for text in texts:
+        found = VIOLATION_PATTERN.search(text)
+        if found:
+            return "violation", logged_violation_time(float(found.group(1)), end)
+    return "error", None
+
+
+def ssp_file(ssp: str | Path | None, models: str | Path | None) -> Path:
+    """The package to run: ``ssp``, else FIACLoop.ssp in ``models``, else models/."""
+    from fiac.cosim import CosimError
+
+    path = Path(ssp) if ssp is not None else Path(models or MODELS_DIR) / SSP_NAME
+    if not path.is_file():
+        raise CosimError(f"the SSP package {path} does not exist: build it with "
+                         "`python build_fmu.py`")
+    return path
+
+
+# --------------------------------------------------------------------------------------------
+# fmpy's SSP master.
+
+
+def typed_parameter_set(parameter_set: object) -> object:
+    """A parameter set read by ``fmpy.ssp.ssd.read_ssv`` with its values converted from
+    text to bool/int/float, so that ``simulate_ssp`` applies Booleans correctly (it sets
+    ``value != 0.0``, which is true for the text "false"). Returns the same object."""
+    for parameter in parameter_set.parameters:
+        if parameter.type == "Boolean" and isinstance(parameter.value, str):
+            parameter.value = parameter.value.strip().lower() in ("true", "1")
+        elif parameter.type == "Integer" and isinstance(parameter.value, str):
+            parameter.value = int(parameter.value)
+        elif parameter.type == "Real" and isinstance(parameter.value, str):
+            parameter.value = float(parameter.value)
+    return parameter_set
+
+
+def fmpy_parameter_set(values: Mapping[str, Mapping[str, Value]], name: str = "run") -> object:
+    """An ``fmpy.ssp.ssd.ParameterSet`` of the values by component (names qualified)."""
+    from fmpy.ssp.ssd import Parameter as SspParameter
+    from fmpy.ssp.ssd import ParameterSet
+
+    return ParameterSet(name=name, parameters=[
+        SspParameter(name=qualified_name(parameter), type=BY_NAME[parameter].kind, value=value)
+        for assigned in values.values() for parameter, value in assigned.items()])
+
+
+#: Instances of FMUs that returned fmi2Fatal under fmpy's master: never called again (FMI 2.0
+#: forbids it; pythonfmu can crash the host then) and kept referenced, never collected.
+_ABANDONED: list[object] = []
+
+
+@dataclass
+class _Observation:
+    """What the engine learns from one ``simulate_ssp`` run: the outputs of each component at
+    every communication point reached (index 0: after initialisation), the instances and the
+    failing call."""
+
+    steps: int
+    progress: Progress | None
+    outputs: dict[str, list[list[float]]] = field(
+        default_factory=lambda: {fmu: [] for fmu in FMU_FILES})
+    slaves: list[object] = field(default_factory=list)
+    failed: tuple[object, Exception] | None = None
+
+    def reached(self) -> int:
+        """Communication points at which every component has its outputs."""
+        return min(len(rows) for rows in self.outputs.values())
+
+    def rows(self) -> np.ndarray:
+        """The outputs of both components in the order of COLUMNS, up to :meth:`reached`
+        (at most steps + 1: fmpy may take one step beyond the stop time)."""
+        count = min(self.reached(), self.steps + 1)
+        widths = {PLANT: len(PLANT_OUTPUTS), CONTROLLER: len(CONTROLLER_OUTPUTS)}
+        return np.hstack([np.reshape(self.outputs[fmu][:count], (count, widths[fmu]))
+                          for fmu in FMU_FILES])
+
+
+def _observed_slave_class() -> type:
+    """fmpy's FMU2Slave with what the engine needs (imported late: fmpy is heavy)."""
+    from fmpy import read_model_description
+    from fmpy.fmi1 import FMICallException
+    from fmpy.fmi2 import FMU2Slave
+
+    from fiac.cosim import LOG
+
+    class FMU2ObservedSlave(FMU2Slave):  # fmpy finds the FMI functions by the "FMU2" prefix
+        """An FMU2Slave that records its outputs after initialisation and after each step,
+        reports progress, logs (logging on: fmpy's master instantiates with it off, and the
+        FMU then sends nothing) to the fiac master's router, whose callbacks live as long as
+        the process and sort the messages by instance name, and remembers where it is in
+        FMI's state machine so that the engine can release it after a failure."""
+
+        def __init__(self, observation: _Observation, **kwargs: object) -> None:
+            super().__init__(**kwargs)
+            self.observation = observation
+            self.role = str(kwargs["instanceName"])
+            description = read_model_description(str(kwargs["unzipDirectory"]),
+                                                  validate=False)
+            references = {v.name: v.valueReference for v in description.modelVariables}
+            names = PLANT_OUTPUTS if self.role == PLANT else CONTROLLER_OUTPUTS
+            self.output_refs = [references[name] for name in names]
+            self.log = LOG.attach(self.role)
+            self.log_start = len(self.log)
+            self.state = "created"
+            observation.slaves.append(self)
+
+        def _guarded(self, function: Callable[..., object], *args: object) -> object:
+            try:
+                return function(*args)
+            except FMICallException as error:
+                self.state = "fatal" if error.status >= 4 else "failed"
+                self.observation.failed = (self, error)
+                raise
+
+        def instantiate(self, visible: bool = False, callbacks: object = None,
+                        loggingOn: bool = False) -> None:
+            super().instantiate(visible=visible, callbacks=LOG.callbacks, loggingOn=True)
+            self.state = "instantiated"
+
+        def setupExperiment(self, tolerance: float | None = None, startTime: float = 0.0,
+                            stopTime: float | None = None) -> int:
+            return self._guarded(super().setupExperiment, tolerance, startTime, stopTime)
+
+        def enterInitializationMode(self) -> int:
+            return self._guarded(super().enterInitializationMode)
+
+        def exitInitializationMode(self) -> int:
+            status = self._guarded(super().exitInitializationMode)
+            self.state = "stepping"
+            self.observation.outputs[self.role].append(self.getReal(self.output_refs))
+            return status
+
+        def doStep(self, currentCommunicationPoint: float, communicationStepSize: float,
+                   noSetFMUStatePriorToCurrentPoint: int = 1) -> int:
+            status = self._guarded(super().doStep, currentCommunicationPoint,
+                                   communicationStepSize, noSetFMUStatePriorToCurrentPoint)
+            rows = self.observation.outputs[self.role]
+            rows.append(self.getReal(self.output_refs))
+            observation = self.observation
+            if observation.progress is not None and self.role == CONTROLLER:
+                done = len(rows) - 1
+                if done % max(1, observation.steps // 100) == 0 or done == observation.steps:
+                    observation.progress(min(1.0, done / observation.steps))
+            return status
+
+        def terminate(self) -> int:
+            status = super().terminate()
+            self.state = "terminated"
+            return status
+
+        def freeInstance(self) -> None:
+            super().freeInstance()
+            self.state = "freed"
+
+        def messages(self) -> list[tuple[int, int, str]]:
+            """This run's log records (sequence number, status, text)."""
+            return self.log[self.log_start:]
+
+        def release(self) -> None:
+            """End the instance as FMI 2.0 allows from its state (a fatal one is abandoned),
+            then stop collecting its messages."""
+            if self.state == "fatal":
+                _ABANDONED.append(self)
+            else:
+                with contextlib.suppress(FMICallException):
+                    if self.state in ("stepping", "failed"):
+                        self.terminate()
+                    if self.state in ("instantiated", "stepping", "failed", "terminated"):
+                        self.freeInstance()
+            LOG.detach(self.role)
+
+    return FMU2ObservedSlave
+
+
+class FmpySspEngine:
+    """fmpy's SSP master (``fmpy.ssp.simulation.simulate_ssp``) on FIACLoop.ssp, as an engine.
+
+    Each run extracts the package and its FMUs anew (``simulate_ssp`` does) into a folder of
+    its own, removed afterwards. The run itself is fmpy's; the engine only observes it through
+    its FMU2Slave (module docstring), which it replaces in ``fmpy.ssp.simulation`` for the
+    run: one run at a time per process. A failing FMU call ends the run with the rows
+    reached, status ``violation`` (the FMU logged that a state left its band) or ``error``.
+    """
+
+    def __init__(self, models: str | Path | None = None, ssp: str | Path | None = None) -> None:
+        self.ssp = ssp_file(ssp, models)
+
+    def __call__(self, parameters: Mapping[str, object] | None, stop_time: float,
+                 step_size: float, progress: Progress | None = None) -> SimulationResult:
+        import fmpy.ssp.simulation as fmpy_ssp
+        from fmpy.fmi1 import FMICallException
+
+        from fiac.cosim import status_label
+
+        clock = time.perf_counter()
+        start_time = 0.0
+        n = communication_points(start_time, stop_time, step_size)
+        parameter_set = fmpy_parameter_set(parameter_values(parameters))
+        observation = _Observation(n, progress)
+        slave_class = _observed_slave_class()
+        extract = fmpy_ssp.extract
+        error: FMICallException | None = None
+        with tempfile.TemporaryDirectory(prefix="fiac_ssp_") as work:
+            def extract_here(filename: str, unzipdir: str | None = None) -> str:
+                return extract(filename, unzipdir or tempfile.mkdtemp(dir=work))
+
+            try:
+                with mock.patch.object(fmpy_ssp, "extract", extract_here), \
+                        mock.patch.object(fmpy_ssp, "FMU2Slave",
+                                          lambda **kwargs: slave_class(observation, **kwargs)):
+                    fmpy_ssp.simulate_ssp(str(self.ssp), start_time=start_time,
+                                          stop_time=stop_time, step_size=step_size,
+                                          parameter_set=parameter_set)
+            except FMICallException as failure:
+                error = failure
+            finally:
+                for slave in observation.slaves:
+                    slave.release()
+        status, message, violation_time = "ok", "", None
+        if error is not None and observation.reached() <= n:  # not in a step past the stop
+            slave = observation.failed[0] if observation.failed else None
+            last = start_time + max(observation.reached() - 1, 0) * step_size
+            status, message, violation_time = self._failure(slave, error, last, step_size,
+                                                            status_label)
+        records = sorted(record for slave in observation.slaves for record in slave.messages())
+        data = sampled_data(observation.rows(), start_time, step_size)
+        return SimulationResult(data, status, message, violation_time,
+                                time.perf_counter() - clock,
+                                [f"[{status_label(level)}] {text}" for _, level, text in records])
+
+    @staticmethod
+    def _failure(slave: object, error: Exception, t: float, step_size: float,
+                 label: Callable[[int], str]) -> tuple[str, str, float | None]:
+        """(status, message, violation time) of a run ended by ``error`` of ``slave``; ``t``
+        is the last communication point reached."""
+        texts = [text for _, level, text in slave.messages() if level >= 2] if slave else []
+        role = slave.role if slave else "system"
+        text = "\n".join(texts) or "(the FMU logged no message)"
+        message = (f"t = {t:.10g} s: {getattr(error, 'function', 'a call')} of the {role} "
+                   f"returned {label(getattr(error, 'status', 3)).lower()}: {text}")
+        end = t + step_size if getattr(error, "function", "") == "fmi2DoStep" else t
+        kind, when = failure_status(texts, end)
+        return kind, message, when
+
+    def close(self) -> None:
+        """Nothing is kept between runs."""
+
+
+# --------------------------------------------------------------------------------------------
+# The three masters side by side.
+
+#: The masters compared in docs/ssp.md, by engine name, and how each one steps the loop.
+MASTERS = {
+    "fiac": "Gauss-Seidel: plant, then controller given x(t+h)",
+    "fmpy-ssp": "Jacobi; connections start at 0",
+    "libcosim": "Jacobi; connections initialised",
+}
+#: The signals compared.
+COMPARED = ("x1", "x2", "u")
+#: After this time (s) the first steps' transient is over (fmpy's start from zero inputs).
+SETTLED = 0.1
+
+
+def differences(reference: SimulationResult, result: SimulationResult) -> dict[str, float]:
+    """max |result - reference| of :data:`COMPARED` over the communication points both
+    reached, and of u from :data:`SETTLED` on (``u_settled``); both on the same time grid."""
+    count = min(len(reference.data), len(result.data))
+    ours, theirs = result.data[:count], reference.data[:count]
+    if not np.allclose(ours["time"], theirs["time"], rtol=0.0, atol=1e-9):
+        raise ValueError("the results are not on the same time grid")
+    found = {name: float(np.max(np.abs(ours[name] - theirs[name]), initial=0.0))
+             for name in COMPARED}
+    late = ours["time"] >= SETTLED
+    found["u_settled"] = float(np.max(np.abs(ours["u"][late] - theirs["u"][late]),
+                                      initial=0.0))
+    return found
+
+
+def band_margin(result: SimulationResult) -> float:
+    """Smallest distance of x1 and x2 to their bands (63) over the run, as a fraction of the
+    band's width (computed with :func:`fiac.bounds.bands`; positive: the bands are held)."""
+    from fiac.bounds import bands
+
+    margin = math.inf
+    for t, x1, x2 in zip(result.data["time"].tolist(), result.data["x1"].tolist(),
+                         result.data["x2"].tolist(), strict=True):
+        b = bands(t)
+        margin = min(margin,
+                     min(x1 - b.b1_lower, b.b1_upper - x1) / (b.b1_upper - b.b1_lower),
+                     min(x2 - b.b2_lower, b.b2_upper - x2) / (b.b2_upper - b.b2_lower))
+    return margin
+
+
+def format_masters_table(results: Mapping[tuple[int, str], SimulationResult],
+                         reference: Mapping[int, SimulationResult]) -> str:
+    """The markdown table of docs/ssp.md: per (case, master) run, its status, the largest
+    differences to the reference run of the case, the band margin and the wall time."""
+    rows = ["| case | master | algorithm | status | max abs Δx1 | max abs Δx2 | max abs Δu | "
+            f"max abs Δu, t ≥ {SETTLED:g} s | band margin | wall time (s) |",
+            "|---|---|---|---|---|---|---|---|---|---|"]
+    for (case, master), result in results.items():
+        found = differences(reference[case], result)
+        rows.append(f"| {case} | {master} | {MASTERS.get(master, '')} | {result.status} | "
+                    + " | ".join(f"{found[name]:.3g}" for name in (*COMPARED, "u_settled"))
+                    + f" | {band_margin(result):.3f} | {result.wall_time:.1f} |")
+    return "\n".join(rows)
+
+
+def masters_table(cases: tuple[int, ...] = CASES, stop_time: float = 20.0,
+                  step_size: float = 1e-3, models: str | Path | None = None,
+                  masters: tuple[str, ...] = tuple(MASTERS)) -> str:
+    """Run every case of Table 2 in every master (the FMUs and FIACLoop.ssp of ``models``)
+    and return :func:`format_masters_table` against the fiac master."""
+    from fiac.engines import engine
+
+    results: dict[tuple[int, str], SimulationResult] = {}
+    for master in masters:
+        runner = engine(master, Path(models) if models is not None else None)
+        try:
+            for case in cases:
+                results[case, master] = runner({"disturbance_case": case}, stop_time,
+                                               step_size)
+        finally:
+            getattr(runner, "close", lambda: None)()
+    reference = ({case: results[case, "fiac"] for case in cases} if "fiac" in masters else
+                 {case: engine("inprocess")({"disturbance_case": case}, stop_time, step_size)
+                  for case in cases})
+    return format_masters_table(results, reference)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m fiac.ssp [STOP_TIME [STEP_SIZE]]``: print :func:`masters_table`."""
+    import sys
+
+    args = sys.argv[1:] if argv is None else argv
+    stop_time = float(args[0]) if args else 20.0
+    step_size = float(args[1]) if len(args) > 1 else 1e-3
+    print(f"Masters compared with the fiac master, {stop_time:g} s at h = {step_size:g} s:\n")
+    print(masters_table(stop_time=stop_time, step_size=step_size))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

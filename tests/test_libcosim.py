@@ -1,0 +1,196 @@
+"""FIACLoop.ssp in libcosim (libcosimpy): its SSP reader, the libcosim engine and how its
+Jacobi-like fixed-step algorithm compares with the fiac master (Gauss-Seidel).
+
+The bounds asserted are the measured differences (docs/ssp.md) with a margin.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+from libcosimpy.CosimEnums import CosimVariableType
+from libcosimpy.CosimExecution import CosimExecution
+from libcosimpy.CosimObserver import CosimObserver
+from ssp_support import jacobi, variant
+
+from fiac.engines import engine
+from fiac.errors import ParameterError
+from fiac.libcosim_engine import (
+    LibcosimEngine,
+    fmu_messages,
+    nanoseconds,
+    real_samples,
+)
+from fiac.simulate import COLUMNS, CONTROLLER_OUTPUTS, PLANT_OUTPUTS
+from fiac.ssp import CASES, band_margin, differences
+
+#: Measured at h = 1e-3 over 20 s (all three cases alike), with a margin: max |x - x_master|.
+LIBCOSIM_BOUNDS = {"x1": 2.5e-3, "x2": 0.06}
+#: max |u - u_master| per case (case 3: the master's u chatters around t = 10 s).
+LIBCOSIM_U = {1: 4.5, 2: 4.5, 3: 25.0}
+
+
+@pytest.fixture(scope="module")
+def libcosim(ssp_path: Path) -> LibcosimEngine:
+    """The engine on the session's package."""
+    return LibcosimEngine(ssp=ssp_path)
+
+
+_RUNS: dict[tuple[int, float, float], object] = {}
+
+
+def run(libcosim: LibcosimEngine, case: int, stop_time: float = 20.0,
+        step_size: float = 1e-3) -> object:
+    """The engine's run of a case, cached for the module."""
+    key = (case, stop_time, step_size)
+    if key not in _RUNS:
+        _RUNS[key] = libcosim({"disturbance_case": case}, stop_time, step_size)
+    return _RUNS[key]
+
+
+def slave_indices(execution: CosimExecution) -> dict[str, int]:
+    return {info.name.decode(): info.index for info in execution.slave_infos()}
+
+
+def test_libcosim_reads_the_package(ssp_path: Path) -> None:
+    execution = CosimExecution.from_ssp_file(str(ssp_path))  # step from the OSP annotation
+    slaves = slave_indices(execution)
+    assert set(slaves) == {"plant", "controller"}
+    for fmu, outputs in (("plant", PLANT_OUTPUTS), ("controller", CONTROLLER_OUTPUTS)):
+        names = [v.name.decode() for v in execution.slave_variables(slaves[fmu])
+                 if v.causality == 2]
+        assert names == list(outputs)
+    assert execution.step(3)
+    assert execution.status().current_time == 3 * nanoseconds(1e-3)
+
+
+def _bound_case(path: Path) -> int:
+    """The plant's disturbance_case after libcosim loaded ``path`` and took one step."""
+    execution = CosimExecution.from_ssp_file(str(path), step_size=nanoseconds(1e-3))
+    observer = CosimObserver.create_last_value()
+    execution.add_observer(observer)
+    plant = slave_indices(execution)["plant"]
+    reference = next(v.reference for v in execution.slave_variables(plant)
+                     if v.name == b"disturbance_case")
+    assert execution.step(1)
+    return observer.last_integer_values(plant, [reference])[0]
+
+
+def test_libcosim_applies_component_bindings_not_system_bindings(ssp_path: Path,
+                                                                 tmp_path: Path) -> None:
+    system = variant(ssp_path, tmp_path / "system.ssp",
+                     SystemStructure_ssd=("resources/case1.ssv", "resources/case3.ssv"))
+    assert _bound_case(system) == 1  # the FMU's default: the system's binding is ignored
+    inline = ('<ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>'
+              '<ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/SSP1/'
+              'SystemStructureParameterValues" version="1.0" name="three"><ssv:Parameters>'
+              '<ssv:Parameter name="disturbance_case"><ssv:Integer value="3" />'
+              '</ssv:Parameter></ssv:Parameters></ssv:ParameterSet></ssd:ParameterValues>'
+              '</ssd:ParameterBinding></ssd:ParameterBindings>')
+    component = variant(
+        ssp_path, tmp_path / "component.ssp",
+        SystemStructure_ssd=("</ssd:Connectors>\n      </ssd:Component>\n"
+                             '      <ssd:Component name="controller"',
+                             f"</ssd:Connectors>{inline}\n      </ssd:Component>\n"
+                             '      <ssd:Component name="controller"'))
+    assert _bound_case(component) == 3
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_libcosim_agrees_with_the_master_and_holds_the_bands(libcosim: LibcosimEngine,
+                                                             master_run, case: int) -> None:
+    result = run(libcosim, case)
+    assert result.ok, result.message
+    assert result.data.dtype.names == ("time", *COLUMNS)
+    master = master_run(case)
+    np.testing.assert_array_equal(result.data["time"], master.data["time"])
+    # libcosim initialises the connections: the start is the master's, and so is the
+    # plant's first step (it gets u(0) in both); the controller's first step differs.
+    assert result.data[0].tolist() == master.data[0].tolist()
+    for name in PLANT_OUTPUTS:
+        assert result.data[name][1] == master.data[name][1]
+    assert result.data["u"][1] != master.data["u"][1]
+    found = differences(master, result)
+    for name, bound in LIBCOSIM_BOUNDS.items():
+        assert found[name] < bound, (name, found)
+    assert found["u"] < LIBCOSIM_U[case], found
+    assert band_margin(result) > 0.04
+    assert band_margin(result) == pytest.approx(band_margin(master), abs=2e-3)
+
+
+def test_libcosim_is_jacobi_from_initialised_connections(libcosim: LibcosimEngine) -> None:
+    result = run(libcosim, 1, 2.0)
+    expected = jacobi(2000, 1e-3, 1, zero_start=False)
+    got = np.column_stack([result.data[name][1:] for name in ("x1", "x2", "u")])
+    np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12)
+
+
+def test_libcosim_difference_shrinks_with_the_step(libcosim: LibcosimEngine,
+                                                   master_run) -> None:
+    coarse = differences(master_run(1, 1.0, 1e-3), run(libcosim, 1, 1.0, 1e-3))
+    fine = differences(master_run(1, 1.0, 1e-4), run(libcosim, 1, 1.0, 1e-4))
+    for name in ("x1", "x2", "u"):
+        assert fine[name] < 0.15 * coarse[name], (name, coarse, fine)
+    assert fine["x1"] < 2.5e-4 and fine["x2"] < 6e-3
+
+
+def test_libcosim_engine_keeps_the_rows_of_a_failed_run(libcosim: LibcosimEngine) -> None:
+    progress: list[float] = []
+    failed = libcosim({"disturbance_case": 3, "formulation": 1}, 20.0, 1e-3, progress.append)
+    assert failed.status == "violation", failed.message
+    assert failed.violation_time == pytest.approx(4.206)
+    assert "controller: Step not complete" in failed.message
+    assert "has left its band" in failed.message
+    assert failed.data["time"][-1] == pytest.approx(4.205)
+    assert len(failed.data) == 4206
+    assert progress and progress[-1] < 0.25
+
+
+def test_libcosim_engine_refuses_what_would_abort_the_process(
+        libcosim: LibcosimEngine) -> None:
+    """An initial state outside its band: the controller FMU fails in initialisation, which
+    aborts the process under libcosim; the engine finds it in process first."""
+    result = libcosim({"x1_start": 10.0}, 1.0, 1e-3)
+    assert result.status == "violation"
+    assert result.violation_time == 0.0
+    assert "x1 = 10 has left its band" in result.message
+    assert len(result.data) == 0
+    with pytest.raises(ParameterError):
+        libcosim({"x1_start": 1e3}, 1.0, 1e-3)
+
+
+def test_libcosimpy_sample_reader_drops_a_sample(libcosim: LibcosimEngine,
+                                                 ssp_path: Path) -> None:
+    """Why the engine reads the samples itself: libcosimpy 0.0.6 trims by counting zero step
+    numbers, step 0 included."""
+    execution = CosimExecution.from_ssp_file(str(ssp_path), step_size=nanoseconds(1e-3))
+    observer = CosimObserver.create_time_series(buffer_size=20)
+    execution.add_observer(observer)
+    plant = slave_indices(execution)["plant"]
+    reference = next(v.reference for v in execution.slave_variables(plant) if v.name == b"x1")
+    observer.start_time_series(plant, reference, CosimVariableType.REAL)
+    assert execution.step(5)
+    _, steps, _ = observer.time_series_real_samples(plant, reference, 0, 6)
+    assert list(steps) == [0, 1, 2, 3, 4]
+    values, steps = real_samples(observer, plant, reference, 6)
+    assert list(steps) == [0, 1, 2, 3, 4, 5] and values[0] == 2.0
+
+
+def test_fmu_messages_keeps_other_output(capfd: pytest.CaptureFixture) -> None:
+    sink: list[tuple[str, str]] = []
+    with fmu_messages(sink):
+        print("a line of the program")
+        os.write(1, b"a line of a library\n")
+    assert sink == []
+    out = capfd.readouterr().out
+    assert "a line of the program" in out and "a line of a library" in out
+
+
+def test_engine_registry_and_time_unit(ssp_path: Path) -> None:
+    assert isinstance(engine("libcosim", ssp_path.parent), LibcosimEngine)
+    assert nanoseconds(1e-4) == 100_000
+    with pytest.raises(ValueError, match="nanoseconds"):
+        nanoseconds(1.5e-10)

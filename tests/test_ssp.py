@@ -1,0 +1,296 @@
+"""FIACLoop.ssp: what build_fmu.py writes, its validity against the SSP 1.0 schemas, and the
+loop run by fmpy's SSP master (fmpy.ssp.simulation.simulate_ssp and the fmpy-ssp engine),
+compared with the fiac master.
+
+fmpy steps the FMUs Jacobi-style from connections that start at 0, so it differs from the
+Gauss-Seidel master by a one-step delay of the measurement and by its first step; the bounds
+asserted here are the measured differences (docs/ssp.md) with a margin.
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy.ssp.simulation import simulate_ssp
+from fmpy.ssp.ssd import read_ssd, read_ssv
+from ssp_support import jacobi, variant
+
+from fiac import cli
+from fiac.cosim import CosimError
+from fiac.disturbances import TABLE_2
+from fiac.engines import ENGINE_NAMES, engine
+from fiac.errors import ParameterError
+from fiac.parameters import BY_NAME, CONTROLLER, PLANT, for_fmu, signals
+from fiac.simulate import COLUMNS, CONTROLLER_OUTPUTS, PLANT_OUTPUTS, SimulationResult
+from fiac.ssp import (
+    CASES,
+    FMU_FILES,
+    FmpySspEngine,
+    band_margin,
+    case_file,
+    case_parameters,
+    differences,
+    format_masters_table,
+    schema_errors,
+    typed_parameter_set,
+)
+
+#: Measured at h = 1e-3 over 20 s (all three cases alike), with a margin: max |x - x_master|.
+FMPY_BOUNDS = {"x1": 0.03, "x2": 1.0}
+#: max |u - u_master| from t = 0.1 s on, per case (case 3: the master's u chatters there).
+FMPY_U_SETTLED = {1: 2.5, 2: 2.5, 3: 25.0}
+
+
+def fmpy_columns(result: np.ndarray) -> np.ndarray:
+    """The outputs of a raw simulate_ssp result in the order of COLUMNS (one row per step,
+    each holding the values at the end of the step)."""
+    paths = [f"{PLANT}.{name}" for name in PLANT_OUTPUTS] + \
+        [f"{CONTROLLER}.{name}" for name in CONTROLLER_OUTPUTS]
+    return np.column_stack([result[path] for path in paths])
+
+
+_RAW: dict[tuple[int, float, float], np.ndarray] = {}
+
+
+def raw_run(ssp: Path, case: int, stop_time: float = 20.0, step_size: float = 1e-3,
+            ) -> np.ndarray:
+    """simulate_ssp of the package with the case's parameter set read by read_ssv (typed),
+    cached for the module."""
+    key = (case, stop_time, step_size)
+    if key not in _RAW:
+        parameter_set = typed_parameter_set(read_ssv(str(ssp), resource=case_file(case)))
+        _RAW[key] = simulate_ssp(str(ssp), stop_time=stop_time, step_size=step_size,
+                                 parameter_set=parameter_set)
+    return _RAW[key]
+
+
+def as_result(raw: np.ndarray, step_size: float, steps: int) -> SimulationResult:
+    """The first ``steps`` rows of a raw result on the master's time grid from t = h."""
+    data = np.zeros(steps, dtype=[("time", float)] + [(name, float) for name in COLUMNS])
+    data["time"] = step_size * np.arange(1, steps + 1)
+    for index, name in enumerate(COLUMNS):
+        data[name] = fmpy_columns(raw)[:steps, index]
+    return SimulationResult(data)
+
+
+def shifted(result: SimulationResult) -> SimulationResult:
+    """A master result without its row at t = 0 (fmpy's raw result has none)."""
+    return SimulationResult(result.data[1:])
+
+
+# --------------------------------------------------------------------------------------------
+# The package.
+
+
+def test_build_writes_the_package_beside_the_fmus(fmu_paths: dict[str, Path],
+                                                  ssp_path: Path) -> None:
+    assert ssp_path.is_file()
+    with zipfile.ZipFile(ssp_path) as archive:
+        names = archive.namelist()
+        assert names[0] == "SystemStructure.ssd"
+        assert sorted(names) == sorted(["SystemStructure.ssd",
+                                        *(f"resources/{f}" for f in FMU_FILES.values()),
+                                        *(case_file(case) for case in CASES)])
+        for fmu, file_name in FMU_FILES.items():
+            assert archive.read(f"resources/{file_name}") == fmu_paths[fmu].read_bytes()
+
+
+def test_package_is_valid_against_the_ssp_1_0_schemas(ssp_path: Path) -> None:
+    assert schema_errors(ssp_path) == []
+    read_ssd(str(ssp_path), validate=True)  # fmpy's own reader validates too
+
+
+def test_schema_errors_names_the_problems(ssp_path: Path, tmp_path: Path) -> None:
+    broken = variant(ssp_path, tmp_path / "variant.ssp",
+                     SystemStructure_ssd=('kind="input"', 'kind="sideways"'),
+                     resources__case2_ssv=('<ssv:Real value="0.5" />',
+                                           '<ssv:Real value="half" />'))
+    errors = schema_errors(broken)
+    assert any(e.startswith("SystemStructure.ssd:") and "kind" in e for e in errors), errors
+    assert any(e.startswith("resources/case2.ssv:") and "half" in e for e in errors), errors
+
+
+def test_system_structure(ssp_path: Path) -> None:
+    ssd = read_ssd(str(ssp_path))
+    assert ssd.version == "1.0"
+    components = {c.name: c for c in ssd.system.elements}
+    assert {name: c.source for name, c in components.items()} == \
+        {fmu: f"resources/{file_name}" for fmu, file_name in FMU_FILES.items()}
+    for fmu, component in components.items():
+        assert [(c.name, c.kind) for c in component.connectors] == \
+            [(s.name, s.causality) for causality in ("input", "output")
+             for s in signals(fmu, causality)]
+    assert {(c.startElement, c.startConnector, c.endElement, c.endConnector)
+            for c in ssd.system.connections} == {
+        ("plant", "x1", "controller", "x1"), ("plant", "x2", "controller", "x2"),
+        ("controller", "u", "plant", "u")}
+    assert [b.source for b in ssd.system.parameterBindings] == [case_file(1)]
+    with zipfile.ZipFile(ssp_path) as archive:
+        text = archive.read("SystemStructure.ssd").decode()
+    assert '<ssd:DefaultExperiment startTime="0.0" stopTime="20.0">' in text
+    assert '<osp:FixedStepAlgorithm baseStepSize="0.001" />' in text
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_parameter_sets_are_table_2_and_the_defaults(ssp_path: Path, case: int) -> None:
+    parameter_set = typed_parameter_set(read_ssv(str(ssp_path), resource=case_file(case)))
+    assert parameter_set.name == f"case{case}"
+    values = {p.name: p.value for p in parameter_set.parameters}
+    assert list(values) == [f"{fmu}.{p.name}" for fmu in FMU_FILES for p in for_fmu(fmu)]
+    assert {p.name: p.type for p in parameter_set.parameters} == \
+        {f"{p.fmu}.{p.name}": p.kind for fmu in FMU_FILES for p in for_fmu(fmu)}
+    assert values == {f"{BY_NAME[name].fmu}.{name}": value
+                      for name, value in case_parameters(case).items()}
+    assert values["plant.disturbance_case"] == case
+    assert [values[f"plant.{name}"] for name in TABLE_2[case]._fields] == list(TABLE_2[case])
+    for parameter in for_fmu(CONTROLLER):
+        assert values[f"controller.{parameter.name}"] == parameter.default
+
+
+# --------------------------------------------------------------------------------------------
+# fmpy's simulate_ssp.
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_simulate_ssp_agrees_with_the_master_and_holds_the_bands(
+        ssp_path: Path, master_run, case: int) -> None:
+    raw = raw_run(ssp_path, case)
+    assert len(raw) == 20000  # one row per step, none for t = 0
+    np.testing.assert_allclose(raw["time"][:3], [0.0, 1e-3, 2e-3])  # stamped with the start
+    master = master_run(case)
+    assert master.ok
+    result = as_result(raw, 1e-3, 20000)
+    found = differences(shifted(master), result)
+    for name, bound in FMPY_BOUNDS.items():
+        assert found[name] < bound, (name, found)
+    assert found["u_settled"] < FMPY_U_SETTLED[case], found
+    # The first step starts from u = 0 and x = (0, 0): u(h) is far off, only there.
+    du = np.abs(result.data["u"] - master.data["u"][1:])
+    assert int(np.argmax(du)) == 0 and 300 < du[0] < 400
+    assert band_margin(result) > 0.04
+    assert band_margin(result) == pytest.approx(band_margin(master), abs=2e-3)
+
+
+def test_simulate_ssp_is_jacobi_from_zero_connections(ssp_path: Path) -> None:
+    """Bit for bit (up to the time the FMUs are given) the loop of :func:`jacobi`."""
+    raw = raw_run(ssp_path, 1, 2.0)
+    assert len(raw) == 2001  # fmpy sums the time: 2000 steps of 1e-3 stay below 2.0
+    expected = jacobi(2000, 1e-3, 1, zero_start=True)
+    got = np.column_stack([raw["plant.x1"], raw["plant.x2"], raw["controller.u"]])[:2000]
+    np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12)
+
+
+def test_simulate_ssp_difference_shrinks_with_the_step(ssp_path: Path, master_run) -> None:
+    coarse = differences(shifted(master_run(1, 1.0, 1e-3)),
+                         as_result(raw_run(ssp_path, 1, 1.0, 1e-3), 1e-3, 1000))
+    fine = differences(shifted(master_run(1, 1.0, 1e-4)),
+                       as_result(raw_run(ssp_path, 1, 1.0, 1e-4), 1e-4, 10000))
+    for name in ("x1", "x2", "u_settled"):
+        assert fine[name] < 0.15 * coarse[name], (name, coarse, fine)
+    assert fine["x1"] < 3e-3 and fine["x2"] < 0.09
+    assert fine["u"] > 300  # u(h) from x = (0, 0) does not depend on h
+
+
+def test_simulate_ssp_ignores_the_ssd_parameter_binding(ssp_path: Path,
+                                                        tmp_path: Path) -> None:
+    bound_to_3 = variant(ssp_path, tmp_path / "variant.ssp",
+                         SystemStructure_ssd=(case_file(1), case_file(3)))
+    assert [b.source for b in read_ssd(str(bound_to_3)).system.parameterBindings] == \
+        [case_file(3)]
+    unbound = simulate_ssp(str(bound_to_3), stop_time=0.5, step_size=1e-3)
+    np.testing.assert_array_equal(fmpy_columns(unbound), fmpy_columns(raw_run(ssp_path, 1,
+                                                                             0.5)))
+    assert not np.array_equal(fmpy_columns(unbound), fmpy_columns(raw_run(ssp_path, 3, 0.5)))
+
+
+def test_simulate_ssp_sets_every_boolean_from_read_ssv_true(ssp_path: Path,
+                                                            tmp_path: Path) -> None:
+    """fmpy applies a Boolean as ``value != 0.0``: the text "false" is true. Once typed,
+    false is applied."""
+    entry = '<ssv:Parameter name="controller.use_rbfnn">\n      <ssv:Boolean value="true" />'
+    off = variant(ssp_path, tmp_path / "variant.ssp",
+                  resources__case1_ssv=(entry, entry.replace("true", "false")))
+    as_text = read_ssv(str(off), resource=case_file(1))
+    assert {p.name: p.value for p in as_text.parameters}["controller.use_rbfnn"] == "false"
+    untyped = simulate_ssp(str(off), stop_time=0.5, step_size=1e-3, parameter_set=as_text)
+    typed = simulate_ssp(str(off), stop_time=0.5, step_size=1e-3,
+                         parameter_set=typed_parameter_set(read_ssv(str(off),
+                                                                    resource=case_file(1))))
+    default = fmpy_columns(raw_run(ssp_path, 1, 0.5))
+    np.testing.assert_array_equal(fmpy_columns(untyped), default)
+    assert not np.array_equal(fmpy_columns(typed), default)
+
+
+# --------------------------------------------------------------------------------------------
+# The fmpy-ssp engine.
+
+
+def test_engine_records_every_output_of_fmpys_run(ssp_path: Path, master_run) -> None:
+    progress: list[float] = []
+    result = FmpySspEngine(ssp=ssp_path)({"disturbance_case": 1}, 2.0, 1e-3, progress.append)
+    assert result.ok, result.message
+    assert result.data.dtype.names == ("time", *COLUMNS)
+    master = master_run(1, 2.0)
+    np.testing.assert_array_equal(result.data["time"], master.data["time"])
+    # Row 0: the FMUs' outputs after initialisation (the controller's from its inputs' start
+    # values, which are the plant's default x(0)): the master's.
+    assert result.data[0].tolist() == master.data[0].tolist()
+    np.testing.assert_array_equal(fmpy_columns(raw_run(ssp_path, 1, 2.0))[:2000],
+                                  np.column_stack([result.data[name][1:] for name in COLUMNS]))
+    assert progress[-1] == 1.0 and len(progress) >= 100
+    assert result.messages == []
+
+
+def test_engine_keeps_the_rows_of_a_failed_run(ssp_path: Path) -> None:
+    before = set(Path(tempfile.gettempdir()).glob("fiac_ssp_*"))
+    run = FmpySspEngine(ssp=ssp_path)
+    failed = run({"disturbance_case": 3, "formulation": 1}, 20.0, 1e-3)
+    assert failed.status == "violation", failed.message
+    assert failed.violation_time == pytest.approx(4.269)
+    assert "has left its band" in failed.message
+    assert "fmi2DoStep of the controller returned discard" in failed.message
+    assert any("[DISCARD]" in line for line in failed.messages)
+    assert failed.data["time"][-1] == pytest.approx(4.268)
+    shorter = run({"disturbance_case": 3, "formulation": 1}, 4.0, 1e-3)
+    assert shorter.ok
+    np.testing.assert_array_equal(failed.data[:len(shorter.data)], shorter.data)
+    assert set(Path(tempfile.gettempdir()).glob("fiac_ssp_*")) == before
+
+
+def test_engine_checks_the_parameters_first(ssp_path: Path) -> None:
+    run = FmpySspEngine(ssp=ssp_path)
+    with pytest.raises(CosimError, match="disturbance_cas"):
+        run({"disturbance_cas": 1}, 1.0, 1e-3)
+    with pytest.raises(ParameterError, match="k0"):
+        run({"k0": -1.0}, 1.0, 1e-3)
+    with pytest.raises(CosimError, match="build_fmu"):
+        FmpySspEngine(ssp=ssp_path.with_name("missing.ssp"))
+
+
+def test_engines_are_registered_for_the_command_line(ssp_path: Path,
+                                                     capsys: pytest.CaptureFixture) -> None:
+    assert {"fmpy-ssp", "libcosim"} <= set(ENGINE_NAMES)
+    assert isinstance(engine("fmpy-ssp", ssp_path.parent), FmpySspEngine)
+    code = cli.main(["simulate", "--engine", "fmpy-ssp", "--models", str(ssp_path.parent),
+                     "--case", "2", "--stop-time", "0.5"])
+    assert code == 0
+    assert "case 2" in capsys.readouterr().out
+
+
+def test_masters_table(master_run) -> None:
+    reference = {1: master_run(1, 2.0, 1e-3)}
+    worse = SimulationResult(reference[1].data.copy(), wall_time=1.25)
+    worse.data["x2"] += 0.5
+    table = format_masters_table({(1, "fiac"): reference[1], (1, "fmpy-ssp"): worse},
+                                 reference).splitlines()
+    assert table[0].startswith("| case | master | algorithm | status | max abs Δx1 |")
+    assert len(table) == 4
+    assert table[2].startswith("| 1 | fiac | Gauss-Seidel") and "| 0 | 0 | 0 | 0 |" in table[2]
+    assert "| ok | 0 | 0.5 | 0 | 0 |" in table[3] and table[3].endswith("| 1.2 |")
+    assert math.isclose(float(table[2].split("|")[-3]), band_margin(reference[1]),
+                        abs_tol=1e-3)
