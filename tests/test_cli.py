@@ -122,7 +122,9 @@ def test_host_env_prints_the_three_variables(capsys):
     (["simulate", "--stop-time", "0.0105", "--step-size", "0.01"], "whole number of steps"),
     (["simulate", "--models", "/nonexistent"], "does not exist"),
 ])
-def test_errors_are_one_line_and_exit_1(argv: list[str], text: str, capsys):
+def test_errors_are_one_line_and_exit_1(argv: list[str], text: str, models: str, capsys):
+    if "--models" not in argv:
+        argv = [*argv, "--models", models]
     assert main(argv) == 1
     captured = capsys.readouterr()
     assert text in one_error_line(captured.err)
