@@ -236,7 +236,7 @@ class FIACController:
             u = -a * (w / math.hypot(w, self.eps_u))  # (32)
         else:
             u = u_c
-        theta_hat_norm = math.sqrt(sum(map(operator.mul, self.theta_hat, self.theta_hat)))
+        theta_hat_norm = math.hypot(*self.theta_hat)
         if not math.isfinite(u + u_c + x2c + s1 + z + d1_hat + theta_hat_norm + self.r
                              + self.epsv_hat + vartheta):
             raise FiacError(f"t = {t:.6g} s: the controller's signals are not finite (u = {u!r},"

@@ -225,6 +225,7 @@ SIGNALS: tuple[Signal, ...] = (
     Signal("s2", CONTROLLER, "output",
            "Transformed state of stage 2: s2 (12) in the paper formulation, z2 in the corrected"),
     Signal("x2c", CONTROLLER, "output", "Virtual control x2c (16), before any clipping"),
+    Signal("s0", CONTROLLER, "output", "Integral s0 = ∫ s1 dt of the virtual control (16)"),
     Signal("d1_hat", CONTROLLER, "output", "Disturbance observer estimate d̂1 (17)"),
     Signal("r", CONTROLLER, "output", "Dynamic signal r (62)"),
     Signal("epsv_hat", CONTROLLER, "output", "Adaptive parameter ε̂_v (33)"),
