@@ -3,7 +3,10 @@
 ``python -m fiac.experiments`` reruns them (in-process, sampled loop at 1 ms, 20 s) and
 rewrites the sections of README.md between ``<!-- BEGIN name -->`` and ``<!-- END name -->``:
 
+* ``cases``: what ``fiac cases`` prints, and its figure of x1 (needs the FMUs built);
+* ``masters``: the fiac master, fmpy's SSP master and libcosim side by side (needs the FMUs);
 * ``rbf``: the choice of the network's width σ and bias b, which the paper does not give;
+* ``windup``: case 3 over 80 s with the conditional integration of s0 on and off;
 * ``notes``: cases 1-3 × {corrected, paper} × {full, no network, no robust law};
 * ``parameters``: the parameter table, generated from :mod:`fiac.parameters`;
 * ``signals``: the FMU inputs and outputs, generated likewise.
@@ -17,7 +20,9 @@ import re
 from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 
-from fiac.analysis import summary
+import numpy as np
+
+from fiac.analysis import summary, tracking_error
 from fiac.parameters import FORMULATIONS, PARAMETERS, SIGNALS, markdown_table
 from fiac.simulate import simulate_sampled
 
@@ -80,6 +85,23 @@ def notes_table(cases: Iterable[int] = (1, 2, 3)) -> str:
     return "\n".join(lines)
 
 
+def windup_table(stop_time: float = 80.0) -> str:
+    """Case 3 over ``stop_time``: conditional integration of s0 on and off."""
+    windows = ((10.0, 20.0), (30.0, 40.0), (60.0, 70.0))
+    lines = ["| conditional integration | max \\|s0\\| | min margin x1 | "
+             + " | ".join(f"max \\|x1 - x_d\\| on [{a:g}, {b:g}] s" for a, b in windows) + " |",
+             "|---|---|---|" + "---|" * len(windows)]
+    for on in (True, False):
+        result = simulate_sampled({"disturbance_case": 3},
+                                  {"use_conditional_integration": on}, stop_time=stop_time)
+        row = summary(result)
+        errors = " | ".join(_number(tracking_error(result.data, window)) for window in windows)
+        lines.append(f"| {'on (default)' if on else 'off'} | "
+                     f"{_number(float(np.max(np.abs(result.data['s0']))))} | "
+                     f"{_margin(row, 'x1')} | {errors} |")
+    return "\n".join(lines)
+
+
 def signals_table() -> str:
     """The FMU inputs and outputs, from the declarations."""
     lines = ["| FMU | name | causality | description |", "|---|---|---|---|"]
@@ -87,10 +109,44 @@ def signals_table() -> str:
     return "\n".join(lines)
 
 
+def cases_section() -> str:
+    """The output of ``fiac cases`` (the fmpy co-simulation) and its figure of x1."""
+    import contextlib
+    import io
+    import shutil
+    import tempfile
+
+    from fiac.cli import main as cli
+
+    with tempfile.TemporaryDirectory() as folder:
+        printed = io.StringIO()
+        with contextlib.redirect_stdout(printed):
+            code = cli(["cases", "--output-dir", folder])
+        if code:
+            raise RuntimeError("fiac cases failed")
+        figure = README.parent / "docs" / "cases_x1.png"
+        figure.parent.mkdir(exist_ok=True)
+        shutil.copyfile(Path(folder) / "x1_cases.png", figure)
+    table = "\n".join(line for line in printed.getvalue().splitlines()
+                      if not line.startswith("figures:"))
+    return (f"```\n$ fiac cases\n{table}\n```\n\n"
+            "![x1 with its bands and x_d in cases 1-3](docs/cases_x1.png)")
+
+
+def masters_section() -> str:
+    """The three masters side by side (:func:`fiac.ssp.masters_table`; needs the FMUs)."""
+    from fiac.ssp import masters_table
+
+    return masters_table()
+
+
 SECTIONS: dict[str, Callable[[], str]] = {
+    "cases": cases_section,
+    "masters": masters_section,
     "parameters": lambda: markdown_table(PARAMETERS),
     "signals": signals_table,
     "rbf": rbf_table,
+    "windup": windup_table,
     "notes": notes_table,
 }
 
