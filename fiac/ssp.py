@@ -52,6 +52,7 @@ from xml.etree import ElementTree as ET
 
 import numpy as np
 
+from fiac.cosim import MODELS_DIR
 from fiac.disturbances import TABLE_2
 from fiac.parameters import BY_NAME, CONTROLLER, PLANT, Parameter, Value, defaults, signals
 from fiac.simulate import (
@@ -63,8 +64,6 @@ from fiac.simulate import (
     result_dtype,
 )
 
-#: Where ``python build_fmu.py`` puts the package.
-MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
 SSP_NAME = "FIACLoop.ssp"
 DEFAULT_SSP = MODELS_DIR / SSP_NAME
 SYSTEM_NAME = "FIACLoop"
