@@ -7,6 +7,7 @@ rewrites the sections of README.md between ``<!-- BEGIN name -->`` and ``<!-- EN
 * ``masters``: the fiac master, fmpy's SSP master and libcosim side by side (needs the FMUs);
 * ``rbf``: the choice of the network's width σ and bias b, which the paper does not give;
 * ``windup``: case 3 over 80 s with the conditional integration of s0 on and off;
+* ``convergence``: the sampled loop against the continuous reference;
 * ``notes``: cases 1-3 × {corrected, paper} × {full, no network, no robust law};
 * ``parameters``: the parameter table, generated from :mod:`fiac.parameters`;
 * ``signals``: the FMU inputs and outputs, generated likewise.
@@ -102,6 +103,41 @@ def windup_table(stop_time: float = 80.0) -> str:
     return "\n".join(lines)
 
 
+def _distance(data: np.ndarray, reference: np.ndarray) -> tuple[float, float]:
+    """max and RMS over time of |(x1, x2) - reference| (same time grid)."""
+    error = np.hypot(data["x1"] - reference["x1"], data["x2"] - reference["x2"])
+    return float(np.max(error)), float(np.sqrt(np.mean(error**2)))
+
+
+def convergence_table(cases: Iterable[int] = (1, 3)) -> str:
+    """The sampled loop against the continuous reference at 4, 2 and 1 ms, and the error of
+    the controller's Euler steps (one per 1 ms step against 100 substeps)."""
+    from fiac.simulate import simulate_continuous
+
+    steps = (4e-3, 2e-3, 1e-3)
+    references = {case: simulate_continuous({"disturbance_case": case}).data for case in cases}
+    lines = ["| step | " + " | ".join(f"case {c} max | case {c} RMS" for c in cases) + " |",
+             "|---|" + "---|---|" * len(references)]
+    for step in steps:
+        cells = []
+        for case, reference in references.items():
+            sampled = simulate_sampled({"disturbance_case": case}, step_size=step).data
+            cells += [_number(v) for v in _distance(sampled, reference[:: round(step / 1e-3)])]
+        lines.append(f"| {step * 1e3:g} ms | " + " | ".join(cells) + " |")
+    case = next(iter(references))
+    one = simulate_sampled({"disturbance_case": case}).data
+    many = simulate_sampled({"disturbance_case": case}, {"controller_step_max": 1e-5}).data
+    lines += ["", f"Case {case} at 1 ms, max / RMS: one Euler step per communication step "
+              f"against 100 substeps: {_pair(_distance(one, many))}; one step against the "
+              f"reference: {_pair(_distance(one, references[case]))}; 100 substeps against the "
+              f"reference: {_pair(_distance(many, references[case]))}."]
+    return "\n".join(lines)
+
+
+def _pair(values: tuple[float, float]) -> str:
+    return " / ".join(_number(v) for v in values)
+
+
 def signals_table() -> str:
     """The FMU inputs and outputs, from the declarations."""
     lines = ["| FMU | name | causality | description |", "|---|---|---|---|"]
@@ -147,6 +183,7 @@ SECTIONS: dict[str, Callable[[], str]] = {
     "signals": signals_table,
     "rbf": rbf_table,
     "windup": windup_table,
+    "convergence": convergence_table,
     "notes": notes_table,
 }
 
