@@ -199,7 +199,8 @@ def command_simulate(args: argparse.Namespace) -> int:
 
         run_figure(result.data, Path(args.plot), _title(parameters))
         say(args, f"wrote {args.plot}")
-    say(args, format_table({_title(parameters): summary(result)}, "run"))
+    if len(result.data):
+        say(args, format_table({_title(parameters): summary(result)}, "run"))
     if not result.ok:
         raise CommandError(f"the run stopped early: {result.message}")
     return 0
