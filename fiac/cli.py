@@ -46,6 +46,17 @@ class _Parser(argparse.ArgumentParser):
 
 # -- parameter options ----------------------------------------------------------------------
 
+def positive_seconds(text: str) -> float:
+    """argparse type of --stop-time and --step-size: a finite number > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of seconds, not {text!r}") from None
+    if not (math.isfinite(value) and value > 0.0):
+        raise argparse.ArgumentTypeError(f"expected a positive number of seconds, not {text}")
+    return value
+
+
 def parse_value(parameter: Parameter, text: str) -> object:
     """The value of ``text`` for ``parameter``'s FMI type (range checked by the FMU)."""
     try:
@@ -313,8 +324,9 @@ def build_parser() -> argparse.ArgumentParser:
                      help="set any FMU parameter of the plant or the controller (repeatable)")
     run.add_argument("--formulation", choices=list(FORMULATIONS.values()),
                      help="controller formulation (default: corrected)")
-    run.add_argument("--stop-time", type=float, default=20.0, help="seconds (default 20)")
-    run.add_argument("--step-size", type=float, default=1e-3,
+    run.add_argument("--stop-time", type=positive_seconds, default=20.0,
+                     help="seconds (default 20)")
+    run.add_argument("--step-size", type=positive_seconds, default=1e-3,
                      help="communication step in seconds (default 1e-3)")
     run.add_argument("--engine", choices=ENGINE_NAMES, default="fiac",
                      help="co-simulation master (default: fiac, the fmpy master)")
@@ -346,8 +358,9 @@ def build_parser() -> argparse.ArgumentParser:
                            description=command_crosscheck.__doc__)
     cross.add_argument("directory", nargs="?", default="crosscheck", metavar="DIR",
                        help="output folder (default crosscheck)")
-    cross.add_argument("--stop-time", type=float, default=20.0, help="seconds (default 20)")
-    cross.add_argument("--step-size", type=float, default=1e-2,
+    cross.add_argument("--stop-time", type=positive_seconds, default=20.0,
+                       help="seconds (default 20)")
+    cross.add_argument("--step-size", type=positive_seconds, default=1e-2,
                        help="step of the reference runs (default 1e-2: keeps each CSV under "
                             "the cross-check's 1 MB)")
     cross.add_argument("--models", type=Path, metavar="DIR",
@@ -384,7 +397,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"{parser.prog}: interrupted", file=sys.stderr)
         return 1
-    except (CommandError, FiacError, ValueError, OSError, RuntimeError) as error:
+    except (CommandError, FiacError, ValueError, ArithmeticError, OSError, RuntimeError) as error:
         text = " ".join(str(error).split()) or type(error).__name__
         print(f"{parser.prog} {args.command}: error: {text}", file=sys.stderr)
         return 1

@@ -67,6 +67,11 @@ def result_dtype(columns: tuple[str, ...] = COLUMNS) -> np.dtype:
 
 def communication_points(start_time: float, stop_time: float, step_size: float) -> int:
     """Number of steps of size ``step_size`` from start to stop (must be a whole number)."""
+    if not (math.isfinite(step_size) and step_size > 0.0):
+        raise ValueError(f"the step size must be a positive number, not {step_size}")
+    if not (math.isfinite(start_time) and math.isfinite(stop_time) and stop_time > start_time):
+        raise ValueError(f"the stop time ({stop_time}) must be a number after the start time "
+                         f"({start_time})")
     steps = (stop_time - start_time) / step_size
     n = round(steps)
     if n < 1 or abs(steps - n) > 1e-6 * max(1.0, steps):

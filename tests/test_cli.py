@@ -121,6 +121,9 @@ def test_host_env_prints_the_three_variables(capsys):
     (["simulate", "--case", "7"], "invalid choice"),
     (["simulate", "--stop-time", "0.0105", "--step-size", "0.01"], "whole number of steps"),
     (["simulate", "--models", "/nonexistent"], "does not exist"),
+    (["simulate", "--step-size", "0"], "expected a positive number of seconds"),
+    (["simulate", "--stop-time", "nan"], "expected a positive number of seconds"),
+    (["cases", "--step-size=-1e-3"], "expected a positive number of seconds"),
 ])
 def test_errors_are_one_line_and_exit_1(argv: list[str], text: str, models: str, capsys):
     if "--models" not in argv:
