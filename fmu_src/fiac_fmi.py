@@ -107,7 +107,13 @@ class FiacSlave(Fmi2Slave):
 
     @staticmethod
     def _make_core(values: dict[str, Value]) -> Any:
-        """A new core object for the (already resolved) parameter ``values``."""
+        """A new core object for the (already resolved) parameter ``values``.
+
+        A method, not a class attribute holding the core class: with such an attribute
+        (whose class has the FMU's name) pythonfmu 0.7's class lookup fails after a fatal
+        initialisation ("module has no attribute ''") and the next fmi2Instantiate crashes
+        the host (measured).
+        """
         raise NotImplementedError
 
     # ----------------------------------------------------------------------------------------
