@@ -25,7 +25,7 @@ from fmpy.fmi2 import FMU2Slave
 from fmpy.util import write_csv
 
 import fiac
-from fiac.cosim import DEFAULT_CONTROLLER_FMU, DEFAULT_PLANT_FMU, CoSimulation
+from fiac.cosim import CoSimulation
 from fiac.engines import fmu_paths
 from fiac.simulate import communication_points
 
@@ -87,7 +87,6 @@ def write_crosscheck(directory: Path, stop_time: float = 20.0, step_size: float 
     """Write and validate the artefacts of both FMUs (from ``models``) under ``directory``."""
     communication_points(0.0, stop_time, step_size)
     plant, controller = fmu_paths(models)
-    plant, controller = plant or DEFAULT_PLANT_FMU, controller or DEFAULT_CONTROLLER_FMU
     with CoSimulation(plant_fmu=plant, controller_fmu=controller) as simulation:
         loop = simulation.run({"disturbance_case": CROSSCHECK_CASE}, stop_time=stop_time,
                               step_size=step_size)

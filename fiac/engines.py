@@ -58,11 +58,13 @@ def in_process(parameters: Mapping[str, object], stop_time: float, step_size: fl
                             step_size=step_size)
 
 
-def fmu_paths(models: Path | None = None) -> tuple[Path | None, Path | None]:
+def fmu_paths(models: Path | None = None) -> tuple[Path, Path]:
     """The plant and controller FMUs in the folder ``models`` (None: the master's default)."""
+    from fiac.cosim import DEFAULT_CONTROLLER_FMU, DEFAULT_PLANT_FMU
+
     if models is None:
-        return None, None
-    return Path(models) / "FIACPlant.fmu", Path(models) / "FIACController.fmu"
+        return DEFAULT_PLANT_FMU, DEFAULT_CONTROLLER_FMU
+    return Path(models) / DEFAULT_PLANT_FMU.name, Path(models) / DEFAULT_CONTROLLER_FMU.name
 
 
 def engine(name: str, models: Path | None = None) -> Engine:

@@ -40,8 +40,6 @@ import numpy as np
 from fiac.analysis import summary
 from fiac.cli import CommandError, format_table, parameters_from, parse_value, say
 from fiac.cosim import (
-    DEFAULT_CONTROLLER_FMU,
-    DEFAULT_PLANT_FMU,
     CosimError,
     CoSimulation,
     split_parameters,
@@ -385,8 +383,7 @@ class FmuFiles:
 
         plant, controller = fmu_paths(models)
         contents = []
-        for role, path in (("plant", plant or DEFAULT_PLANT_FMU),
-                           ("controller", controller or DEFAULT_CONTROLLER_FMU)):
+        for role, path in (("plant", plant), ("controller", controller)):
             try:
                 contents.append(Path(path).read_bytes())
             except OSError as error:
