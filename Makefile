@@ -19,7 +19,7 @@ $(STAMP): pyproject.toml
 
 fmus: $(FMUS)
 
-$(FMUS) &: $(STAMP) build_fmu.py $(wildcard fmu_src/*.py) $(wildcard fiac/*.py)
+$(FMUS) &: $(STAMP) build_fmu.py $(wildcard fmu_src/python/*.py) $(wildcard fiac/core/*.py)
 	$(BIN)/python build_fmu.py
 
 run: $(FMUS)

@@ -2,10 +2,10 @@
 and the SSP package models/FIACLoop.ssp of the closed loop.
 
 Usage: ``python build_fmu.py [OUTPUT_DIR]`` (idempotent, no network). Each FMU is built by
-pythonfmu from its script in ``fmu_src/`` and carries in ``resources/`` the shared wrapper
-module ``fmu_src/fiac_fmi.py`` and the standard-library-only part of the :mod:`fiac` package
+pythonfmu from its script in ``fmu_src/python/`` and carries in ``resources/`` the shared wrapper
+module ``fmu_src/python/fiac_fmi.py`` and the standard-library-only core, :mod:`fiac.core`
 (:data:`SHIPPED_MODULES`; the build fails if one of them imports anything else). The
-modelDescription.xml written by pythonfmu is then completed from :mod:`fiac.parameters`:
+modelDescription.xml written by pythonfmu is then completed from :mod:`fiac.core.parameters`:
 units and UnitDefinitions, min/max of the parameters, ModelStructure (output dependencies and
 InitialUnknowns), DefaultExperiment and the FMU-state capabilities. The SSP package holds both
 FMUs, their connections and one parameter set per case of Table 2 (:mod:`fiac.ssp`).
@@ -23,17 +23,17 @@ from collections.abc import Iterable
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
-from fiac.parameters import for_fmu, signals
+from fiac.core.parameters import for_fmu, signals
 
 ROOT = Path(__file__).resolve().parent
-PACKAGE_DIR = ROOT / "fiac"
-FMU_SRC = ROOT / "fmu_src"
+PACKAGE_DIR = ROOT / "fiac" / "core"
+FMU_SRC = ROOT / "fmu_src" / "python"
 SHARED_MODULE = FMU_SRC / "fiac_fmi.py"
 
-#: The FMUs: component of :mod:`fiac.parameters` -> wrapper script.
+#: The FMUs: component of :mod:`fiac.core.parameters` -> wrapper script.
 SCRIPTS = {"controller": FMU_SRC / "FIACController.py", "plant": FMU_SRC / "FIACPlant.py"}
 
-#: Modules of fiac/ shipped in the FMUs: the core, which uses the standard library only.
+#: Modules of fiac/core/ shipped in the FMUs: the core, which uses the standard library only.
 SHIPPED_MODULES = ("__init__", "errors", "parameters", "bounds", "transformation", "observer",
                    "rbfnn", "dynamic_signal", "controller", "plant", "disturbances")
 
@@ -64,15 +64,15 @@ class BuildError(RuntimeError):
 
 def imported_modules(source: Path) -> set[str]:
     """Dotted names ``source`` imports; ``from a import b`` gives ``a.b`` (b may be a module),
-    relative imports are taken as imports from ``fiac``."""
+    relative imports are taken as imports from ``fiac.core``."""
     tree = ast.parse(source.read_text(encoding="utf-8"), filename=str(source))
     names: set[str] = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
             names.update(alias.name for alias in node.names)
         elif isinstance(node, ast.ImportFrom):
-            module = f"fiac.{node.module}" if node.level and node.module else \
-                "fiac" if node.level else node.module or ""
+            module = f"fiac.core.{node.module}" if node.level and node.module else \
+                "fiac.core" if node.level else node.module or ""
             names.update(f"{module}.{alias.name}" for alias in node.names)
     return names
 
@@ -84,22 +84,22 @@ def check_imports(source: Path, allowed: Iterable[str] = (),
     allowed = {"__future__", *allowed}
     for name in sorted(imported_modules(source)):
         parts = name.split(".")
-        if parts[0] == "fiac":
-            if len(parts) == 1 or parts[1] in SHIPPED_MODULES:
+        if parts[:2] == ["fiac", "core"]:
+            if len(parts) == 2 or parts[2] in SHIPPED_MODULES:
                 continue
-            is_module = (package_dir / f"{parts[1]}.py").is_file() or \
-                (package_dir / parts[1]).is_dir()
-            if not is_module:  # a name defined in fiac/__init__.py
+            is_module = (package_dir / f"{parts[2]}.py").is_file() or \
+                (package_dir / parts[2]).is_dir()
+            if not is_module:  # a name defined in fiac/core/__init__.py
                 continue
         elif parts[0] in sys.stdlib_module_names or parts[0] in allowed:
             continue
         raise BuildError(f"{source} imports {name!r}, which is not shipped in the FMUs "
                          "(only the standard library and the modules "
-                         f"{', '.join(SHIPPED_MODULES)} of fiac are)")
+                         f"{', '.join(SHIPPED_MODULES)} of fiac.core are)")
 
 
 def shipped_files() -> list[Path]:
-    """The modules of fiac/ that go into the FMUs, each checked to import nothing else."""
+    """The modules of fiac/core/ that go into the FMUs, each checked to import nothing else."""
     files = []
     for name in SHIPPED_MODULES:
         path = PACKAGE_DIR / f"{name}.py"
@@ -156,7 +156,7 @@ def _replace_child(root: ET.Element, tag: str) -> ET.Element:
 
 
 def complete_model_description(xml: bytes, fmu: str) -> bytes:
-    """pythonfmu's modelDescription.xml of ``fmu``, completed from :mod:`fiac.parameters`."""
+    """pythonfmu's modelDescription.xml of ``fmu``, completed from :mod:`fiac.core.parameters`."""
     root = ET.fromstring(xml)
     declared = {p.name: p for p in for_fmu(fmu)}
     units = {s.name: s.unit for s in (*signals(fmu, "input"), *signals(fmu, "output"))}
@@ -180,7 +180,7 @@ def complete_model_description(xml: bytes, fmu: str) -> bytes:
                     kind.set(attribute, _number(bound, parameter.kind))
     unknown_names = set(index) - set(units)
     if unknown_names:
-        raise BuildError(f"variables of the {fmu} FMU not declared in fiac.parameters: "
+        raise BuildError(f"variables of the {fmu} FMU not declared in fiac.core.parameters: "
                          f"{sorted(unknown_names)}")
 
     used_units = sorted({unit for unit in units.values() if unit})
@@ -217,7 +217,7 @@ def complete_model_description(xml: bytes, fmu: str) -> bytes:
 
 
 def _wrapper_class(fmu: str) -> type:
-    """The wrapper class of ``fmu`` (imported from fmu_src/)."""
+    """The wrapper class of ``fmu`` (imported from fmu_src/python/)."""
     import importlib
 
     if str(FMU_SRC) not in sys.path:
@@ -261,9 +261,11 @@ def build(output_dir: str | Path = "models") -> list[Path]:
     built = []
     with tempfile.TemporaryDirectory(prefix="fiac_fmu_") as staging:
         package = Path(staging, "fiac")
-        package.mkdir()
+        core = package / "core"
+        core.mkdir(parents=True)
+        (package / "__init__.py").write_text('"""The part of fiac an FMU carries: fiac.core."""\n')
         for path in package_files:
-            shutil.copy2(path, package / path.name)
+            shutil.copy2(path, core / path.name)
         for fmu, script in SCRIPTS.items():
             fmu_file = output_dir / f"{script.stem}.fmu"
             fmu_file.unlink(missing_ok=True)

@@ -30,10 +30,10 @@ import numpy as np
 from fmpy import simulate_fmu
 from pythonfmu.builder import FmuBuilder
 
-from fiac.controller import FIACController
+from fiac.core.controller import FIACController
+from fiac.core.parameters import CONTROLLER, PLANT, signals
+from fiac.core.plant import FIACPlant
 from fiac.cosim import CoSimulation
-from fiac.parameters import CONTROLLER, PLANT, signals
-from fiac.plant import FIACPlant
 from fiac.simulate import simulate_sampled
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -1,8 +1,9 @@
 """fiac: the full-state-constrained intelligent adaptive controller (FIAC) of the paper.
 
-The core modules (parameters, bounds, transformation, observer, rbfnn, dynamic_signal,
-controller, plant, disturbances) use the Python standard library only: they are shipped inside
-the FMUs. The simulators, the co-simulation master and the command line use numpy and fmpy.
+:mod:`fiac.core` is what the FMUs carry (standard library only). The simulators, the
+co-simulation masters and the command line around it use numpy and fmpy.
 """
 
-__version__ = "0.1.0"
+from fiac.core import __version__
+
+__all__ = ["__version__"]

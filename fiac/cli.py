@@ -2,27 +2,30 @@
 
 Every subcommand has ``--help``; the exit code is 0 on success and 1 on an error, which is
 reported as one line on stderr (no traceback). Parameters of either FMU are set by name with
-``--set NAME=VALUE``; the names, types and ranges come from :mod:`fiac.parameters`.
+``--set NAME=VALUE``; the names, types and ranges come from :mod:`fiac.core.parameters`.
 """
 
 from __future__ import annotations
 
 import argparse
-import difflib
-import math
 import sys
 import time
-from collections.abc import Callable, Iterator, Mapping, Sequence
-from contextlib import contextmanager
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
 from fiac.analysis import summary
-from fiac.errors import FiacError
-from fiac.parameters import BY_NAME, FORMULATIONS, Parameter, formulation_code
+from fiac.console import (
+    PROGRESS_DELAY,
+    CommandError,
+    format_table,
+    parameters_from,
+    positive_seconds,
+    progress_bar,
+    say,
+)
+from fiac.core.errors import FiacError
+from fiac.core.parameters import BY_NAME, FORMULATIONS
 from fiac.simulate import SimulationResult
-
-#: Runs expected to take longer than this (seconds) show a progress bar.
-PROGRESS_DELAY = 2.0
 
 #: The comparison of the paper's Figs. 2-3 as controller settings.
 COMPARISONS: dict[str, dict[str, object]] = {
@@ -33,10 +36,6 @@ COMPARISONS: dict[str, dict[str, object]] = {
 }
 
 
-class CommandError(Exception):
-    """An error the command line reports as one line."""
-
-
 class _Parser(argparse.ArgumentParser):
     """argparse with usage errors as one line and exit code 1."""
 
@@ -44,84 +43,7 @@ class _Parser(argparse.ArgumentParser):
         self.exit(1, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
-# -- parameter options ----------------------------------------------------------------------
-
-def positive_seconds(text: str) -> float:
-    """argparse type of --stop-time and --step-size: a finite number > 0."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number of seconds, not {text!r}") from None
-    if not (math.isfinite(value) and value > 0.0):
-        raise argparse.ArgumentTypeError(f"expected a positive number of seconds, not {text}")
-    return value
-
-
-def parse_value(parameter: Parameter, text: str) -> object:
-    """The value of ``text`` for ``parameter``'s FMI type (range checked by the FMU)."""
-    try:
-        if parameter.kind == "Boolean":
-            lowered = text.strip().lower()
-            if lowered in ("true", "1", "yes", "on"):
-                return True
-            if lowered in ("false", "0", "no", "off"):
-                return False
-            raise ValueError(text)
-        if parameter.kind == "Integer":
-            if parameter.name == "formulation":
-                return formulation_code(text)
-            return int(text)
-        return float(text)
-    except (ValueError, FiacError):
-        raise CommandError(f"--set {parameter.name}={text}: expected a {parameter.kind} in "
-                           f"{parameter.range_text()}") from None
-
-
-def parse_assignment(text: str) -> tuple[str, object]:
-    """``NAME=VALUE`` -> (name, typed value); an unknown name lists close matches."""
-    name, separator, value = text.partition("=")
-    name = name.strip()
-    if not separator or not name:
-        raise CommandError(f"--set {text}: expected NAME=VALUE")
-    if name not in BY_NAME:
-        close = difflib.get_close_matches(name, BY_NAME, n=3)
-        hint = f"; did you mean {', '.join(close)}?" if close else ""
-        raise CommandError(f"--set {text}: unknown parameter {name!r}{hint}")
-    return name, parse_value(BY_NAME[name], value)
-
-
-def parameters_from(args: argparse.Namespace) -> dict[str, object]:
-    """The FMU parameters given by --case, --formulation and --set (later --set wins)."""
-    values: dict[str, object] = {}
-    if getattr(args, "case", None) is not None:
-        values["disturbance_case"] = args.case
-    if getattr(args, "formulation", None) is not None:
-        values["formulation"] = formulation_code(args.formulation)
-    for assignment in args.set:
-        name, value = parse_assignment(assignment)
-        values[name] = value
-    return values
-
-
 # -- running --------------------------------------------------------------------------------
-
-@contextmanager
-def progress_bar(description: str, quiet: bool) -> Iterator[Callable[[float], None]]:
-    """A progress callback (fraction done) drawing a bar once a run lasts PROGRESS_DELAY."""
-    from tqdm import tqdm
-
-    bar = tqdm(total=100, desc=description, unit="%", delay=PROGRESS_DELAY, disable=quiet,
-               leave=False, file=sys.stderr, bar_format="{desc}: {percentage:3.0f}%|{bar}| "
-               "{elapsed}<{remaining}")
-
-    def update(fraction: float) -> None:
-        bar.update(round(100 * fraction) - bar.n)
-
-    try:
-        yield update
-    finally:
-        bar.close()
-
 
 def run_engine(engine: Callable[..., SimulationResult], parameters: Mapping[str, object],
                args: argparse.Namespace, description: str) -> SimulationResult:
@@ -142,52 +64,6 @@ def close_engine(engine: object) -> None:
     close = getattr(engine, "close", None)
     if close is not None:
         close()
-
-
-def say(args: argparse.Namespace, text: str) -> None:
-    """Print unless --quiet."""
-    if not args.quiet:
-        print(text)
-
-
-# -- tables ---------------------------------------------------------------------------------
-
-#: Columns of the cases/compare table: (heading, summary key, format).
-TABLE_COLUMNS = (
-    ("status", "status", "{}"),
-    ("margin x1", "margin_x1", "{:.4f}"),
-    ("margin x2", "margin_x2", "{:.4f}"),
-    ("max|x1-xd| 5-20s", "tracking_error", "{:.3g}"),
-    ("|x1-xd| end", "final_error", "{:.3g}"),
-    ("max|u|", "max_abs_u", "{:.3g}"),
-    ("epsv_hat", "epsv_hat", "{:.4g}"),
-    ("vartheta_hat", "vartheta_hat", "{:.4g}"),
-    ("|theta_hat|", "theta_hat_norm", "{:.4g}"),
-    ("wall s", "wall_time", "{:.2f}"),
-    ("RTF", "real_time_factor", "{:.1f}"),
-)
-
-
-def _cell(row: Mapping[str, object], key: str, fmt: str) -> str:
-    value = row.get(key)
-    if key == "status" and value == "violation":
-        return f"left {row['violation_time']:.2f}s"
-    if value is None or (isinstance(value, float) and math.isnan(value)):
-        return "-"
-    return fmt.format(value)
-
-
-def format_table(rows: Mapping[str, Mapping[str, object]], first: str) -> str:
-    """A plain-text table: one line per run, the columns of TABLE_COLUMNS."""
-    headings = [first] + [heading for heading, _, _ in TABLE_COLUMNS]
-    cells = [[label] + [_cell(row, key, fmt) for _, key, fmt in TABLE_COLUMNS]
-             for label, row in rows.items()]
-    widths = [max(len(line[i]) for line in [headings, *cells]) for i in range(len(headings))]
-    lines = ["  ".join(h.rjust(w) for h, w in zip(headings, widths, strict=True))]
-    lines.append("  ".join("-" * w for w in widths))
-    lines += ["  ".join(c.rjust(w) for c, w in zip(line, widths, strict=True))
-              for line in cells]
-    return "\n".join(lines)
 
 
 # -- subcommands ----------------------------------------------------------------------------

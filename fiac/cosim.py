@@ -52,8 +52,8 @@ from fmpy.fmi2 import (
 )
 from fmpy.model_description import ModelDescription, ScalarVariable
 
-from fiac.errors import FiacError
-from fiac.parameters import BY_NAME, CONTROLLER, PLANT, signals
+from fiac.core.errors import FiacError
+from fiac.core.parameters import BY_NAME, CONTROLLER, PLANT, signals
 from fiac.simulate import (
     COLUMNS,
     CONTROLLER_OUTPUTS,
@@ -72,7 +72,7 @@ DEFAULT_CONTROLLER_FMU = MODELS_DIR / "FIACController.fmu"
 DISCARD, ERROR, FATAL = 2, 3, 4
 STATUS_LABELS = ("OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING")
 
-#: The wrappers' text for a state that reached its band (fiac.errors.ConstraintViolation).
+#: The wrappers' text for a state that reached its band (fiac.core.errors.ConstraintViolation).
 VIOLATION_PATTERN = re.compile(r"t = (\S+) s: \w+ = \S+ has left its band")
 
 #: Largest value an fmi2Integer (a C int) holds.
@@ -154,7 +154,7 @@ class _Fmu:
     variables: dict[str, ScalarVariable] = field(repr=False)
     parameters: dict[str, ScalarVariable] = field(repr=False)
     output_refs: list[int] = field(repr=False)  # in the order of fiac.simulate's columns
-    input_refs: list[int] = field(repr=False)  # in the order of fiac.parameters' inputs
+    input_refs: list[int] = field(repr=False)  # in the order of fiac.core.parameters' inputs
 
     @classmethod
     def load(cls, role: str, path: Path, directory: Path) -> _Fmu:
@@ -251,7 +251,7 @@ def _close_matches(name: str, names: list[str]) -> str:
 
 def split_parameters(parameters: Mapping[str, object] | None = None,
                      ) -> tuple[dict[str, object], dict[str, object]]:
-    """(plant values, controller values) of one flat mapping, by :mod:`fiac.parameters`.
+    """(plant values, controller values) of one flat mapping, by :mod:`fiac.core.parameters`.
 
     For giving :func:`fiac.simulate.simulate_sampled` the mapping a co-simulation takes.
     Values are not checked here (the cores check them). Raises CosimError for an unknown name.

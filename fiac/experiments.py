@@ -9,7 +9,7 @@ rewrites the sections of README.md between ``<!-- BEGIN name -->`` and ``<!-- EN
 * ``windup``: case 3 over 80 s with the conditional integration of s0 on and off;
 * ``convergence``: the sampled loop against the continuous reference;
 * ``notes``: cases 1-3 × {corrected, paper} × {full, no network, no robust law};
-* ``parameters``: the parameter table, generated from :mod:`fiac.parameters`;
+* ``parameters``: the parameter table, generated from :mod:`fiac.core.parameters`;
 * ``signals``: the FMU inputs and outputs, generated likewise.
 """
 
@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from fiac.analysis import summary, tracking_error
-from fiac.parameters import FORMULATIONS, PARAMETERS, SIGNALS, markdown_table
+from fiac.core.parameters import FORMULATIONS, PARAMETERS, SIGNALS, markdown_table
 from fiac.simulate import simulate_sampled
 
 README = Path(__file__).resolve().parent.parent / "README.md"
@@ -170,8 +170,8 @@ def cases_section() -> str:
 
 
 def masters_section() -> str:
-    """The three masters side by side (:func:`fiac.ssp.masters_table`; needs the FMUs)."""
-    from fiac.ssp import masters_table
+    """The three masters side by side (:func:`fiac.masters.masters_table`; needs the FMUs)."""
+    from fiac.masters import masters_table
 
     return masters_table()
 

@@ -42,7 +42,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fiac.parameters import BY_NAME, CONTROLLER, PLANT
+from fiac.core.parameters import BY_NAME, CONTROLLER, PLANT
 from fiac.simulate import (
     COLUMNS,
     CONTROLLER_OUTPUTS,
@@ -142,9 +142,9 @@ def initialisation_failure(values: Mapping[str, Mapping[str, object]],
     """The result of a run whose FMUs would fail to initialise with ``values`` (by component),
     found by initialising the cores as the FMUs do, with the plant's x(t0) given to the
     controller; None if they initialise."""
-    from fiac.controller import FIACController
-    from fiac.errors import FiacError
-    from fiac.plant import FIACPlant
+    from fiac.core.controller import FIACController
+    from fiac.core.errors import FiacError
+    from fiac.core.plant import FIACPlant
     from fiac.simulate import failure
 
     try:

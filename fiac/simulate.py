@@ -25,11 +25,11 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from fiac.bounds import bands
-from fiac.controller import FIACController
-from fiac.errors import ConstraintViolation, FiacError
-from fiac.parameters import CONTROLLER, PLANT, signals
-from fiac.plant import FIACPlant, plant_derivatives
+from fiac.core.bounds import bands
+from fiac.core.controller import FIACController
+from fiac.core.errors import ConstraintViolation, FiacError
+from fiac.core.parameters import CONTROLLER, PLANT, signals
+from fiac.core.plant import FIACPlant, plant_derivatives
 
 PLANT_OUTPUTS = tuple(s.name for s in signals(PLANT, "output"))
 CONTROLLER_OUTPUTS = tuple(s.name for s in signals(CONTROLLER, "output"))
@@ -182,8 +182,3 @@ def simulate_continuous(plant_values: Mapping[str, object] | None = None,
     data = np.rec.fromarrays(rows.T, dtype=result_dtype()).view(np.ndarray)
     return SimulationResult(data, status, message, violation_time,
                             time.perf_counter() - clock)
-
-
-def max_abs(values: np.ndarray) -> float:
-    """max |values|, NaN for an empty array."""
-    return float(np.max(np.abs(values))) if len(values) else math.nan

@@ -38,14 +38,14 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from fiac.analysis import summary
-from fiac.cli import CommandError, format_table, parameters_from, parse_value, say
+from fiac.console import CommandError, format_table, parameters_from, parse_value, say
+from fiac.core.errors import ParameterError
+from fiac.core.parameters import BY_NAME, Parameter, Value
 from fiac.cosim import (
     CosimError,
     CoSimulation,
     split_parameters,
 )
-from fiac.errors import ParameterError
-from fiac.parameters import BY_NAME, Parameter, Value
 from fiac.simulate import SimulationResult, communication_points, result_dtype
 
 if TYPE_CHECKING:

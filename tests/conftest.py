@@ -34,8 +34,8 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 import build_fmu  # noqa: E402  (needs the repository root on sys.path)
-from fiac.controller import FIACController  # noqa: E402
-from fiac.plant import FIACPlant  # noqa: E402
+from fiac.core.controller import FIACController  # noqa: E402
+from fiac.core.plant import FIACPlant  # noqa: E402
 
 FATAL = 4
 DISCARD = 2

@@ -8,9 +8,9 @@ from pathlib import Path
 
 import numpy as np
 
-from fiac.controller import FIACController
-from fiac.parameters import BY_NAME
-from fiac.plant import FIACPlant
+from fiac.core.controller import FIACController
+from fiac.core.parameters import BY_NAME
+from fiac.core.plant import FIACPlant
 
 
 def variant(ssp: Path, path: Path, **replacements: tuple[str, str]) -> Path:

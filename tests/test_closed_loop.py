@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from fiac.analysis import band_margins, max_abs_control, tracking_error
-from fiac.controller import FIACController
+from fiac.core.controller import FIACController
 from fiac.simulate import COLUMNS, simulate_continuous, simulate_sampled
 
 

@@ -8,16 +8,16 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from fiac import parameters
-from fiac.bounds import bands
-from fiac.controller import FIACController
-from fiac.disturbances import TABLE_2, Disturbance, disturbance_for
-from fiac.dynamic_signal import phi_rho
-from fiac.errors import ConstraintViolation, NonFiniteInput, ParameterError
-from fiac.observer import disturbance_estimate, initial_observer_state, observer_state_rate
-from fiac.plant import FIACPlant
-from fiac.rbfnn import CENTRES, NODES, BiasRBFNN
-from fiac.transformation import (
+from fiac.core import parameters
+from fiac.core.bounds import bands
+from fiac.core.controller import FIACController
+from fiac.core.disturbances import TABLE_2, Disturbance, disturbance_for
+from fiac.core.dynamic_signal import phi_rho
+from fiac.core.errors import ConstraintViolation, NonFiniteInput, ParameterError
+from fiac.core.observer import disturbance_estimate, initial_observer_state, observer_state_rate
+from fiac.core.plant import FIACPlant
+from fiac.core.rbfnn import CENTRES, NODES, BiasRBFNN
+from fiac.core.transformation import (
     angle,
     band_rate,
     band_rate_over_mu,

@@ -18,8 +18,8 @@ import pytest
 from fmpy.util import read_csv, write_csv
 
 from fiac.analysis import band_margins
+from fiac.core.parameters import BY_NAME
 from fiac.cosim import CosimError, CoSimulation, simulate, split_parameters
-from fiac.parameters import BY_NAME
 from fiac.simulate import (
     COLUMNS,
     SimulationResult,

@@ -13,7 +13,7 @@ from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
 import build_fmu
-from fiac.parameters import for_fmu, signals
+from fiac.core.parameters import for_fmu, signals
 
 FMUS = ("controller", "plant")
 
@@ -121,11 +121,12 @@ def test_resources_hold_the_standard_library_core(fmu_paths: dict[str, Path], fm
     script = build_fmu.SCRIPTS[fmu]
     with zipfile.ZipFile(fmu_paths[fmu]) as archive:
         names = set(archive.namelist())
-        shipped = {n.split("/")[-1][:-3] for n in names if n.startswith("resources/fiac/")}
+        shipped = {n.split("/")[-1][:-3] for n in names
+                   if n.startswith("resources/fiac/core/")}
         assert shipped == set(build_fmu.SHIPPED_MODULES)
         for module in build_fmu.SHIPPED_MODULES:
             repo = (build_fmu.PACKAGE_DIR / f"{module}.py").read_bytes()
-            assert archive.read(f"resources/fiac/{module}.py") == repo
+            assert archive.read(f"resources/fiac/core/{module}.py") == repo
         assert archive.read(f"resources/{script.name}") == script.read_bytes()
         assert archive.read("resources/fiac_fmi.py") == build_fmu.SHARED_MODULE.read_bytes()
         assert archive.read("resources/slavemodule.txt").decode() == script.stem
@@ -139,9 +140,10 @@ def test_shipped_code_imports_nothing_outside_the_fmu(fmus: dict) -> None:
         "import sys\n"
         "for d in sys.argv[1:]:\n"
         "    sys.path.insert(0, d)\n"
-        "import FIACController, FIACPlant, fiac, fiac.controller, fiac.plant\n"
+        "import FIACController, FIACPlant, fiac, fiac.core.controller, fiac.core.plant\n"
         "assert all(m.__file__.startswith(tuple(sys.argv[1:])) for m in "
-        "(FIACController, FIACPlant, fiac, fiac.controller, fiac.plant)), 'not from resources'\n"
+        "(FIACController, FIACPlant, fiac, fiac.core.controller, fiac.core.plant)), "
+        "'not from resources'\n"
         "bad = {'numpy', 'scipy', 'fmpy', 'matplotlib'} & set(sys.modules)\n"
         "assert not bad, bad\n"
         "FIACController.FIACController(instance_name='a', resources=sys.argv[1])\n"
@@ -154,8 +156,8 @@ def test_shipped_code_imports_nothing_outside_the_fmu(fmus: dict) -> None:
 
 
 def test_check_imports_rejects_non_standard_imports(tmp_path: Path) -> None:
-    package = tmp_path / "fiac"
-    package.mkdir()
+    package = tmp_path / "fiac" / "core"
+    package.mkdir(parents=True)
     for module in (*build_fmu.SHIPPED_MODULES, "cli", "simulate"):
         (package / f"{module}.py").write_text("")
     source = tmp_path / "module.py"
@@ -165,10 +167,11 @@ def test_check_imports_rejects_non_standard_imports(tmp_path: Path) -> None:
         build_fmu.check_imports(source, allowed, package_dir=package)
 
     check("import math, os.path\nfrom collections.abc import Mapping\nfrom . import errors\n"
-          "from .parameters import PLANT\nimport fiac.controller\n"
-          "from fiac import __version__, plant\n")
+          "from .parameters import PLANT\nimport fiac.core.controller\n"
+          "from fiac.core import __version__, plant\n")
     for text in ("import numpy as np\n", "from scipy.integrate import solve_ivp\n",
-                 "from fiac import simulate\n", "import fiac.cli\n", "from .cli import main\n",
+                 "from fiac.core import simulate\n", "import fiac.cli\n",
+                 "from .cli import main\n", "from fiac import simulate\n",
                  "from . import simulate\n", "import fmpy\n", "import pythonfmu\n"):
         with pytest.raises(build_fmu.BuildError, match="not shipped"):
             check(text)

@@ -8,9 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from fiac.controller import FIACController
-from fiac.parameters import signals
-from fiac.plant import FIACPlant
+from fiac.core.controller import FIACController
+from fiac.core.parameters import signals
+from fiac.core.plant import FIACPlant
 
 
 def _read(path: Path) -> list[dict[str, float]]:

@@ -14,7 +14,7 @@ import textwrap
 import pytest
 from fmpy.fmi1 import FMICallException
 
-from fiac.parameters import BY_NAME
+from fiac.core.parameters import BY_NAME
 
 H = 1e-3
 

@@ -16,10 +16,10 @@ from fmpy.fmi1 import FMICallException
 from hypothesis import event, given, settings
 from hypothesis import strategies as st
 
-from fiac.controller import FIACController
-from fiac.errors import FiacError
-from fiac.parameters import BY_NAME, Parameter, for_fmu
-from fiac.plant import FIACPlant
+from fiac.core.controller import FIACController
+from fiac.core.errors import FiacError
+from fiac.core.parameters import BY_NAME, Parameter, for_fmu
+from fiac.core.plant import FIACPlant
 
 STEPS = 15
 NON_FINITE = (math.nan, math.inf, -math.inf)

@@ -10,9 +10,9 @@ import math
 
 import pytest
 
-from fiac.controller import FIACController
-from fiac.parameters import signals
-from fiac.plant import FIACPlant
+from fiac.core.controller import FIACController
+from fiac.core.parameters import signals
+from fiac.core.plant import FIACPlant
 
 H = 1e-3
 STEPS = 150

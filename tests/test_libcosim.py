@@ -16,16 +16,17 @@ from libcosimpy.CosimExecution import CosimExecution
 from libcosimpy.CosimObserver import CosimObserver
 from ssp_support import jacobi, variant
 
+from fiac.core.errors import ParameterError
 from fiac.engines import engine
-from fiac.errors import ParameterError
 from fiac.libcosim_engine import (
     LibcosimEngine,
     fmu_messages,
     nanoseconds,
     real_samples,
 )
+from fiac.masters import band_margin, differences
 from fiac.simulate import COLUMNS, CONTROLLER_OUTPUTS, PLANT_OUTPUTS
-from fiac.ssp import CASES, band_margin, differences
+from fiac.ssp import CASES
 
 #: Measured at h = 1e-3 over 20 s (all three cases alike), with a margin: max |x - x_master|.
 LIBCOSIM_BOUNDS = {"x1": 2.5e-3, "x2": 0.06}
@@ -141,11 +142,11 @@ def test_libcosim_engine_keeps_the_rows_of_a_failed_run(libcosim: LibcosimEngine
     progress: list[float] = []
     failed = libcosim({"disturbance_case": 3, "formulation": 1}, 20.0, 1e-3, progress.append)
     assert failed.status == "violation", failed.message
-    assert failed.violation_time == pytest.approx(4.206)
+    assert failed.violation_time == pytest.approx(4.247)
     assert "controller: Step not complete" in failed.message
     assert "has left its band" in failed.message
-    assert failed.data["time"][-1] == pytest.approx(4.205)
-    assert len(failed.data) == 4206
+    assert failed.data["time"][-1] == pytest.approx(4.246)
+    assert len(failed.data) == 4247
     assert progress and progress[-1] < 0.25
 
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from fiac.plant import FIACPlant, plant_derivatives
+from fiac.core.plant import FIACPlant, plant_derivatives
 
 
 @pytest.mark.parametrize("case", [1, 2, 3])
@@ -38,7 +38,7 @@ def test_plant_equations_as_the_paper_writes_them():
 
 
 def test_a_diverging_plant_is_reported_and_its_state_kept():
-    from fiac.errors import FiacError
+    from fiac.core.errors import FiacError
 
     plant = FIACPlant()
     plant.initialize(0.0)

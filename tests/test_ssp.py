@@ -21,21 +21,19 @@ from fmpy.ssp.ssd import read_ssd, read_ssv
 from ssp_support import jacobi, variant
 
 from fiac import cli
+from fiac.core.disturbances import TABLE_2
+from fiac.core.errors import ParameterError
+from fiac.core.parameters import BY_NAME, CONTROLLER, PLANT, for_fmu, signals
 from fiac.cosim import CosimError
-from fiac.disturbances import TABLE_2
 from fiac.engines import ENGINE_NAMES, engine
-from fiac.errors import ParameterError
-from fiac.parameters import BY_NAME, CONTROLLER, PLANT, for_fmu, signals
+from fiac.masters import band_margin, differences, format_masters_table
 from fiac.simulate import COLUMNS, CONTROLLER_OUTPUTS, PLANT_OUTPUTS, SimulationResult
 from fiac.ssp import (
     CASES,
     FMU_FILES,
     FmpySspEngine,
-    band_margin,
     case_file,
     case_parameters,
-    differences,
-    format_masters_table,
     schema_errors,
     typed_parameter_set,
 )
@@ -222,7 +220,13 @@ def test_simulate_ssp_sets_every_boolean_from_read_ssv_true(ssp_path: Path,
                          parameter_set=typed_parameter_set(read_ssv(str(off),
                                                                     resource=case_file(1))))
     default = fmpy_columns(raw_run(ssp_path, 1, 0.5))
-    np.testing.assert_array_equal(fmpy_columns(untyped), default)
+    limits = '<ssv:Parameter name="controller.use_u_limits">\n      <ssv:Boolean value="false" />'
+    all_true = variant(ssp_path, tmp_path / "all_true.ssp",
+                       resources__case1_ssv=(limits, limits.replace("false", "true")))
+    every_boolean_true = simulate_ssp(
+        str(all_true), stop_time=0.5, step_size=1e-3,
+        parameter_set=typed_parameter_set(read_ssv(str(all_true), resource=case_file(1))))
+    np.testing.assert_array_equal(fmpy_columns(untyped), fmpy_columns(every_boolean_true))
     assert not np.array_equal(fmpy_columns(typed), default)
 
 
@@ -251,11 +255,11 @@ def test_engine_keeps_the_rows_of_a_failed_run(ssp_path: Path) -> None:
     run = FmpySspEngine(ssp=ssp_path)
     failed = run({"disturbance_case": 3, "formulation": 1}, 20.0, 1e-3)
     assert failed.status == "violation", failed.message
-    assert failed.violation_time == pytest.approx(4.269)
+    assert failed.violation_time == pytest.approx(4.24)
     assert "has left its band" in failed.message
     assert "fmi2DoStep of the controller returned discard" in failed.message
     assert any("[DISCARD]" in line for line in failed.messages)
-    assert failed.data["time"][-1] == pytest.approx(4.268)
+    assert failed.data["time"][-1] == pytest.approx(4.239)
     shorter = run({"disturbance_case": 3, "formulation": 1}, 4.0, 1e-3)
     assert shorter.ok
     np.testing.assert_array_equal(failed.data[:len(shorter.data)], shorter.data)

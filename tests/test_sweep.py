@@ -19,8 +19,8 @@ import pytest
 from fiac import sweep
 from fiac.analysis import summary
 from fiac.cli import build_parser, main
+from fiac.core.parameters import BY_NAME
 from fiac.cosim import CoSimulation
-from fiac.parameters import BY_NAME
 
 #: Columns that depend on the machine's speed, not on the run.
 TIMING = ("wall_time", "real_time_factor")

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 
-from fiac.errors import ConstraintViolation
+from .errors import ConstraintViolation
 
 HALF_PI = 0.5 * math.pi
 
@@ -32,11 +32,6 @@ def checked_angle(time: float, state: str, v: float, lower: float, upper: float)
     if not -HALF_PI < theta < HALF_PI or not lower < v < upper:
         raise ConstraintViolation(time, state, v, lower, upper)
     return theta
-
-
-def transformed(theta: float) -> float:
-    """s = tan(θ), Eq. (12)."""
-    return math.tan(theta)
 
 
 def mu(s: float, lower: float, upper: float) -> float:

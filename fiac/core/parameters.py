@@ -14,7 +14,7 @@ import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 
-from fiac.errors import ParameterError
+from .errors import ParameterError
 
 Value = float | int | bool
 
@@ -22,7 +22,8 @@ PLANT = "plant"
 CONTROLLER = "controller"
 
 #: Components, in the order the docs list them.
-COMPONENTS = ("plant", "disturbance", "controller", "network", "switch", "formulation")
+COMPONENTS = ("plant", "disturbance", "controller", "network", "switch", "limits",
+              "formulation")
 
 #: Integer codes of the controller formulation and their names.
 FORMULATIONS = {1: "paper", 2: "corrected"}
@@ -104,8 +105,8 @@ def _gain(name: str, default: float, description: str, symbol: str, *, minimum: 
                  fmu=CONTROLLER, unit=unit, symbol=symbol, tunable=True)
 
 
-def _switch(name: str, description: str) -> Parameter:
-    return Parameter(name, True, description, "switch", CONTROLLER, "Boolean", tunable=True)
+def _switch(name: str, description: str, default: bool = True) -> Parameter:
+    return Parameter(name, default, description, "switch", CONTROLLER, "Boolean", tunable=True)
 
 
 PARAMETERS: tuple[Parameter, ...] = (
@@ -186,7 +187,15 @@ PARAMETERS: tuple[Parameter, ...] = (
     _switch("use_observer", "Use the disturbance observer (17); off means d̂1 = 0"),
     _switch("use_phi_rho", "Use the dynamic-signal term φ_ρ (51) in (31)"),
     _switch("use_conditional_integration",
-            "Corrected formulation: hold s0 while x2c is clipped and s1 pushes it further out"),
+            "Hold s0 while x2c is clipped (corrected formulation) and s1 pushes it further "
+            "out, and while u is at a limit"),
+    # Output limits of u (an industrial controller block's; not in the paper).
+    _switch("use_u_limits", "Clip u to [u_min, u_max] (not in the paper: a band may then be "
+            "left)", default=False),
+    _gain("u_min", -100.0, "Lower limit of u (with use_u_limits); below u_max", "u_min",
+          minimum=-1e6, maximum=1e6, component="limits"),
+    _gain("u_max", 100.0, "Upper limit of u (with use_u_limits); above u_min", "u_max",
+          minimum=-1e6, maximum=1e6, component="limits"),
     # Formulation.
     Parameter("formulation", 2,
               "Controller formulation: 1 = the paper as written, 2 = corrected (stage 2 tracks "
@@ -215,7 +224,8 @@ SIGNALS: tuple[Signal, ...] = (
     Signal("zeta", PLANT, "output", "Unmodeled dynamics ζ (60)"),
     Signal("x1", CONTROLLER, "input", "Measured state x1"),
     Signal("x2", CONTROLLER, "input", "Measured state x2"),
-    Signal("u", CONTROLLER, "output", "Actual control u (32), or u_c with the robust law off"),
+    Signal("u", CONTROLLER, "output",
+           "Actual control u (32), or u_c with the robust law off; clipped with use_u_limits"),
     Signal("x_d", CONTROLLER, "output", "Desired signal x_d (63)"),
     Signal("b1_lower", CONTROLLER, "output", "Lower bound of x1 (63)"),
     Signal("b1_upper", CONTROLLER, "output", "Upper bound of x1 (63)"),
@@ -253,7 +263,8 @@ def defaults(fmu: str) -> dict[str, Value]:
 def resolve(fmu: str, values: Mapping[str, object] | None = None) -> dict[str, Value]:
     """Defaults of ``fmu`` overridden by ``values``, every value checked against its range.
 
-    Raises ParameterError for an unknown name or a value outside its range.
+    Raises ParameterError for an unknown name, a value outside its range, or values that
+    contradict each other (u_max not above u_min).
     """
     known = {p.name: p for p in for_fmu(fmu)}
     resolved = {name: p.default for name, p in known.items()}
@@ -262,6 +273,10 @@ def resolve(fmu: str, values: Mapping[str, object] | None = None) -> dict[str, V
             raise ParameterError(name, value, f"a parameter of the {fmu} "
                                  f"({', '.join(sorted(known))})", unknown=True)
         resolved[name] = known[name].check(value)
+    if fmu == CONTROLLER and not resolved["u_min"] < resolved["u_max"]:
+        upper = _number(BY_NAME["u_max"].maximum)
+        raise ParameterError("u_max", resolved["u_max"],
+                             f"(u_min = {resolved['u_min']:g}, {upper}]")
     return resolved
 
 

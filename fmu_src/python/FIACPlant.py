@@ -1,6 +1,6 @@
 """FMI 2.0 co-simulation FMU of the plant of the FIAC paper: input u; outputs x1, x2, zeta.
 
-A thin wrapper: the dynamics are :class:`fiac.plant.FIACPlant`; the FMI variables, error
+A thin wrapper: the dynamics are :class:`fiac.core.plant.FIACPlant`; the FMI variables, error
 handling and FMU state come from :mod:`fiac_fmi`. Only one class is defined here (the
 pythonfmu loader picks the Fmi2Slave subclass of this module).
 """
@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import fiac_fmi
 
-import fiac.plant
-from fiac.parameters import PLANT
+import fiac.core.plant
+from fiac.core.parameters import PLANT
 
 
 class FIACPlant(fiac_fmi.FiacSlave):
@@ -22,6 +22,6 @@ class FIACPlant(fiac_fmi.FiacSlave):
     direct_feedthrough = False
 
     @staticmethod
-    def _make_core(values: dict[str, object]) -> fiac.plant.FIACPlant:
+    def _make_core(values: dict[str, object]) -> fiac.core.plant.FIACPlant:
         """The plant core for the resolved parameter ``values``."""
-        return fiac.plant.FIACPlant(values)
+        return fiac.core.plant.FIACPlant(values)

@@ -15,9 +15,9 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 
-from fiac.disturbances import Disturbance, disturbance_for
-from fiac.errors import FiacError, NonFiniteInput
-from fiac.parameters import PLANT, resolve, retuned
+from .disturbances import Disturbance, disturbance_for
+from .errors import FiacError, NonFiniteInput
+from .parameters import PLANT, resolve, retuned
 
 
 def nominal_dynamics(x1: float, x2: float) -> float:

@@ -12,10 +12,17 @@ that cancels μ1·q·z2 in ṡ1. See ``shared/spec/fiac-spec.md`` and the README
 
 :class:`FIACController` is a sampled component: initialise at t0 from the measurement, then
 step over [t, t + h] given the measurement at t + h. Its own states (s0, the observer state,
-r, ε̂_v, ϑ̂, x2f and the 81 weights Θ̂) are integrated by explicit Euler with the rates of the
-last evaluation (the measurement held from the previous communication point), on substeps no
-longer than ``controller_step_max``; u(t + h) is then evaluated from the new states and the new
-measurement. Standard library only (shipped inside the FMUs).
+r, ε̂_v, ϑ̂, x2f and the 81 weights Θ̂) are integrated by explicit Euler on n substeps of
+length h/n, n the smallest count with h/n <= ``controller_step_max``. Each substep uses the
+rates of an evaluation at its start: the first one the rates of the last evaluation (at t,
+with the measurement of t), each later one a new evaluation at t + i·h/n with the measurement
+interpolated linearly between those of t and t + h. With h <= ``controller_step_max`` (n = 1)
+that is one Euler step with the measurement held from the previous communication point.
+u(t + h) is then evaluated from the new states and the new measurement.
+
+Optional output limits (``use_u_limits``, not in the paper) clip u to [u_min, u_max]; with
+conditional integration on, s0 is held while u is at a limit. Standard library only (shipped
+inside the FMUs).
 """
 
 from __future__ import annotations
@@ -24,14 +31,14 @@ import math
 import operator
 from collections.abc import Mapping
 
-from fiac.bounds import bands
-from fiac.dynamic_signal import dynamic_signal_rate, phi_rho, rho
-from fiac.errors import FiacError, NonFiniteInput
-from fiac.observer import disturbance_estimate, initial_observer_state, observer_state_rate
-from fiac.parameters import CONTROLLER, resolve, retuned
-from fiac.plant import nominal_dynamics
-from fiac.rbfnn import NODES, BiasRBFNN
-from fiac.transformation import (
+from .bounds import bands
+from .dynamic_signal import dynamic_signal_rate, phi_rho, rho
+from .errors import FiacError, NonFiniteInput
+from .observer import disturbance_estimate, initial_observer_state, observer_state_rate
+from .parameters import CONTROLLER, resolve, retuned
+from .plant import nominal_dynamics
+from .rbfnn import NODES, BiasRBFNN
+from .transformation import (
     band_rate,
     band_rate_over_mu,
     checked_angle,
@@ -50,7 +57,7 @@ class FIACController:
     """The FIAC controller as a stepping component (see the module docstring).
 
     After :meth:`initialize` or :meth:`step` the attributes named like the controller outputs
-    of :data:`fiac.parameters.SIGNALS` (``u``, ``x_d``, ``s1``, ``x2c``, ...) hold their values
+    of :data:`fiac.core.parameters.SIGNALS` (``u``, ``x_d``, ``s1``, ``x2c``, ...) hold their values
     at the current time. A step that raises leaves the controller as it was before the step.
     """
 
@@ -81,10 +88,10 @@ class FIACController:
         for name in ("k0", "k1", "k2", "observer_gain", "B_nominal", "alpha", "eps_u",
                      "eps_rho", "gamma_r", "gamma0", "lambda_eps", "lambda_theta",
                      "lambda_vartheta", "gamma_theta", "gamma_vartheta", "saturation_margin",
-                     "filter_tau", "controller_step_max"):
+                     "filter_tau", "controller_step_max", "u_min", "u_max"):
             setattr(self, name, float(p[name]))
         for name in ("use_rbfnn", "use_robust_input", "use_observer", "use_phi_rho",
-                     "use_conditional_integration"):
+                     "use_conditional_integration", "use_u_limits"):
             setattr(self, name, bool(p[name]))
 
     def set_parameter(self, name: str, value: object) -> None:
@@ -172,11 +179,14 @@ class FIACController:
         self.vartheta_hat += dt * vartheta_rate
         self.x2f += dt * x2f_rate
         if self.use_rbfnn:
-            # Θ̂' = Γ_Θ·Φ·z - Γ_Θ·λ_Θ·Θ̂   (33)
-            decay = 1.0 - dt * self.gamma_theta * self.lambda_theta
-            drive = dt * self.gamma_theta * self._theta_drive
-            self.theta_hat = [decay * w + drive * phi
+            drive, decay = self._theta_hat_law()
+            keep, push = 1.0 + dt * decay, dt * drive  # Θ̂ + dt·(drive·Φ + decay·Θ̂)
+            self.theta_hat = [keep * w + push * phi
                               for w, phi in zip(self.theta_hat, self._activations, strict=True)]
+
+    def _theta_hat_law(self) -> tuple[float, float]:
+        """Θ̂' = Γ_Θ·Φ·z - Γ_Θ·λ_Θ·Θ̂   (33), as (drive, decay): Θ̂' = drive·Φ + decay·Θ̂."""
+        return self.gamma_theta * self._theta_drive, -self.gamma_theta * self.lambda_theta
 
     def _evaluate(self, t: float, x1: float, x2: float) -> None:
         """Outputs and state rates at time t from the measurement and the current states."""
@@ -236,6 +246,11 @@ class FIACController:
             u = -a * (w / math.hypot(w, self.eps_u))  # (32)
         else:
             u = u_c
+        if self.use_u_limits:
+            limited = min(max(u, self.u_min), self.u_max)
+            if limited != u and self.use_conditional_integration:
+                s0_rate = 0.0  # hold s0 while u is at a limit
+            u = limited
         theta_hat_norm = math.hypot(*self.theta_hat)
         if not math.isfinite(u + u_c + x2c + s1 + z + d1_hat + theta_hat_norm + self.r
                              + self.epsv_hat + vartheta):
@@ -287,9 +302,9 @@ class FIACController:
         Used by the continuous-time reference. Valid after an evaluation.
         """
         if self.use_rbfnn:
-            g, lam, z = self.gamma_theta, self.lambda_theta, self._theta_drive
-            weights = [g * (a * z - lam * w)
-                       for w, a in zip(self.theta_hat, self._activations, strict=True)]
+            drive, decay = self._theta_hat_law()
+            weights = [drive * phi + decay * w
+                       for w, phi in zip(self.theta_hat, self._activations, strict=True)]
         else:
             weights = [0.0] * NODES
         return [*self._rates, *weights]

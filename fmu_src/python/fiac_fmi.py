@@ -1,9 +1,9 @@
 """The FMI 2.0 side shared by the two FMUs: variables, error paths and FMU state.
 
 Nothing here computes any control or plant quantity. :class:`FiacSlave` generates the FMI
-variables of one FMU from :mod:`fiac.parameters` (the inputs and outputs from ``SIGNALS``, the
+variables of one FMU from :mod:`fiac.core.parameters` (the inputs and outputs from ``SIGNALS``, the
 parameters from ``PARAMETERS``), hands parameter values and inputs to the core object
-(:class:`fiac.controller.FIACController` or :class:`fiac.plant.FIACPlant`) and copies the
+(:class:`fiac.core.controller.FIACController` or :class:`fiac.core.plant.FIACPlant`) and copies the
 core's output attributes back after each step.
 
 pythonfmu 0.7 reports only OK, Discard (``do_step`` returns False) and Fatal (any exception).
@@ -30,9 +30,9 @@ from typing import Any, ClassVar
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu.enums import Fmi2Status
 
-import fiac
-from fiac.errors import FiacError, ParameterError
-from fiac.parameters import BY_NAME, Parameter, Signal, Value, for_fmu, resolve, signals
+from fiac.core import __version__
+from fiac.core.errors import FiacError, ParameterError
+from fiac.core.parameters import BY_NAME, Parameter, Signal, Value, for_fmu, resolve, signals
 
 #: Tag of the FMU state dictionaries (checked when a state is restored or deserialized).
 STATE_FORMAT = "fiac-fmu-state/1"
@@ -59,14 +59,14 @@ class FiacSlave(Fmi2Slave):
     and implement :meth:`_make_core`.
     """
 
-    #: Which FMU of :mod:`fiac.parameters` this is.
+    #: Which FMU of :mod:`fiac.core.parameters` this is.
     fmu: ClassVar[str]
     #: True if the outputs depend on the inputs at the same instant (the controller): then the
     #: core is initialised with the inputs, ``core.initialize(t0, *inputs)``.
     direct_feedthrough: ClassVar[bool]
     author = "fiac"
     license = "MIT"
-    version = fiac.__version__
+    version = __version__
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)

@@ -11,7 +11,7 @@ import math
 from collections.abc import Mapping
 from typing import NamedTuple
 
-from fiac.errors import ParameterError
+from .errors import ParameterError
 
 
 class Disturbance(NamedTuple):
@@ -44,6 +44,15 @@ TABLE_2: dict[int, Disturbance] = {
 }
 
 CUSTOM = 0
+
+
+def ignored_settings(case: int, values: Mapping[str, float],
+                     defaults: Mapping[str, float]) -> list[str]:
+    """The custom amplitude and frequency parameters that differ from their ``defaults``
+    although ``case`` (1-3) selects Table 2, which then ignores them (only case 0 uses them)."""
+    if case == CUSTOM:
+        return []
+    return [name for name in Disturbance._fields if values[name] != defaults[name]]
 
 
 def disturbance_for(case: int, values: Mapping[str, float]) -> Disturbance:
