@@ -1,9 +1,45 @@
 """fiac: the full-state-constrained intelligent adaptive controller (FIAC) of the paper.
 
-:mod:`fiac.core` is what the FMUs carry (standard library only). The simulators, the
-co-simulation masters and the command line around it use numpy and fmpy.
+The Python API (:mod:`fiac.api`): ``fiac.simulate``, ``fiac.cases``, ``fiac.compare``,
+``fiac.sweep`` and their ``fiac.Result``. ``fiac.core`` is what the FMUs carry (standard
+library only); the simulators, the co-simulation masters and the command line around it use
+numpy and fmpy.
+
+The API is imported on first use (module ``__getattr__``), so ``import fiac.core`` stays
+standard-library only. Two API functions share their names with modules, ``fiac.simulate``
+(the in-process simulators) and ``fiac.sweep`` (the Dask sweeps): the package keeps its
+attribute the API function when such a module is imported (the module stays importable as
+``from fiac.simulate import ...``).
 """
+
+import sys
+from types import ModuleType
 
 from fiac.core import __version__
 
-__all__ = ["__version__"]
+#: The names of the API, defined in :mod:`fiac.api`.
+API = ("simulate", "cases", "compare", "sweep", "Result", "Runner", "SettingsError")
+
+__all__ = ["__version__", *API]
+
+
+def __getattr__(name: str) -> object:
+    """The API names, from :mod:`fiac.api` (imported on first use)."""
+    if name in API:
+        from fiac import api
+
+        return getattr(api, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+class _Package(ModuleType):
+    """The fiac package: importing the module fiac.simulate or fiac.sweep does not replace
+    the API function of that name on the package."""
+
+    def __setattr__(self, name: str, value: object) -> None:
+        if name in API and isinstance(value, ModuleType):
+            return
+        super().__setattr__(name, value)
+
+
+sys.modules[__name__].__class__ = _Package

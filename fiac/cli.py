@@ -1,39 +1,34 @@
-"""The ``fiac`` command line: simulate, cases, compare, crosscheck, host-env.
+"""The fiac command line: the FIAC controller and plant FMUs in co-simulation.
 
-Every subcommand has ``--help``; the exit code is 0 on success and 1 on an error, which is
-reported as one line on stderr (no traceback). Parameters of either FMU are set by name with
-``--set NAME=VALUE``; the names, types and ranges come from :mod:`fiac.core.parameters`.
+Every command checks its settings before anything runs, exits 0 on success and 1 on an error,
+which it reports as one line on stderr. Parameters of either FMU are set by name with
+--set NAME=VALUE (fiac parameters lists them, with their ranges).
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
+import io
 import sys
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-from fiac.analysis import summary
+from fiac import api
 from fiac.console import (
     PROGRESS_DELAY,
     CommandError,
     format_table,
+    labelled_progress,
     parameters_from,
     positive_seconds,
     progress_bar,
     say,
 )
 from fiac.core.errors import FiacError
-from fiac.core.parameters import BY_NAME, FORMULATIONS
-from fiac.simulate import SimulationResult
-
-#: The comparison of the paper's Figs. 2-3 as controller settings.
-COMPARISONS: dict[str, dict[str, object]] = {
-    "FIAC (corrected)": {"formulation": 2},
-    "without BIAS-RBFNN": {"formulation": 2, "use_rbfnn": False},
-    "without robust law (32)": {"formulation": 2, "use_robust_input": False},
-    "FIAC as written (paper)": {"formulation": 1},
-}
+from fiac.core.parameters import FORMULATIONS, PARAMETERS, Parameter
+from fiac.validation import FMI_VERSIONS, FMU_FAMILIES, SettingsError, models_folder
 
 
 class _Parser(argparse.ArgumentParser):
@@ -43,77 +38,63 @@ class _Parser(argparse.ArgumentParser):
         self.exit(1, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
-# -- running --------------------------------------------------------------------------------
+class _HelpFormatter(argparse.RawDescriptionHelpFormatter):
+    """Descriptions as written; every option with a default shows it."""
 
-def run_engine(engine: Callable[..., SimulationResult], parameters: Mapping[str, object],
-               args: argparse.Namespace, description: str) -> SimulationResult:
-    """One run with a progress bar."""
-    with progress_bar(description, args.quiet) as update:
-        return engine(parameters, stop_time=args.stop_time, step_size=args.step_size,
-                      progress=update)
-
-
-def make_engine(args: argparse.Namespace) -> Callable[..., SimulationResult]:
-    """The engine for --engine, with the FMUs of --models."""
-    from fiac.engines import engine
-
-    return engine(args.engine, args.models)
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        positional_default = not action.option_strings and action.nargs == "?"
+        if "%(default)" in text or action.default in (None, False, [], argparse.SUPPRESS) or (
+                not action.option_strings and not positional_default):
+            return text
+        return f"{text} (default: %(default)s)"
 
 
-def close_engine(engine: object) -> None:
-    close = getattr(engine, "close", None)
-    if close is not None:
-        close()
+# -- what the run commands share ------------------------------------------------------------
+
+def _run_options(args: argparse.Namespace) -> dict[str, object]:
+    """The API's keyword arguments of the run options (--stop-time ... --output-interval)."""
+    return {"stop_time": args.stop_time, "step_size": args.step_size, "fmus": args.fmus,
+            "fmi": args.fmi, "engine": args.engine, "models": args.models,
+            "output_interval": getattr(args, "output_interval", None)}
+
+
+def _formulation(values: Mapping[str, object]) -> str:
+    return FORMULATIONS[int(values.get("formulation", 2))]  # type: ignore[call-overload]
 
 
 # -- subcommands ----------------------------------------------------------------------------
 
 def command_simulate(args: argparse.Namespace) -> int:
     """One run; CSV and figure on request; exit 1 if the run stopped early."""
-    from fmpy.util import write_csv
-
-    parameters = parameters_from(args)
-    engine = make_engine(args)
-    try:
-        result = run_engine(engine, parameters, args, "simulate")
-    finally:
-        close_engine(engine)
+    with progress_bar("simulate", args.quiet) as update:
+        result = api.simulate(parameters=parameters_from(args), progress=update,
+                              **_run_options(args))
     if args.output:
-        write_csv(args.output, result.data)
-        say(args, f"wrote {args.output} ({len(result.data)} rows)")
+        result.to_csv(args.output)
+        say(args, f"wrote {args.output} ({len(result)} rows)")
     if args.plot:
         from fiac.plots import run_figure
 
-        run_figure(result.data, Path(args.plot), _title(parameters))
+        run_figure(result.data, Path(args.plot), result.title)
         say(args, f"wrote {args.plot}")
-    if len(result.data):
-        say(args, format_table({_title(parameters): summary(result)}, "run"))
+    if len(result):
+        say(args, format_table({result.title: result.summary}, "run"))
     if not result.ok:
         raise CommandError(f"the run stopped early: {result.message}")
     return 0
 
 
-def _title(parameters: Mapping[str, object]) -> str:
-    case = parameters.get("disturbance_case", BY_NAME["disturbance_case"].default)
-    formulation = FORMULATIONS[int(parameters.get("formulation", 2))]
-    return f"case {case}, {formulation}"
-
-
 def command_cases(args: argparse.Namespace) -> int:
-    """The main job: cases 1-3 as a co-simulation, a table and the figures of Figs. 4-7."""
+    """The main job: cases 1-3 as a co-simulation, a table and the figures of Figs. 4-7.
+    Exits 1 if a case stopped early (after writing the table and the figures)."""
     from fiac.plots import signals_figure, state_figure
 
     base = parameters_from(args)
-    engine = make_engine(args)
-    results: dict[str, SimulationResult] = {}
-    try:
-        for case in (1, 2, 3):
-            results[f"case {case}"] = run_engine(engine, {**base, "disturbance_case": case},
-                                                 args, f"case {case}")
-    finally:
-        close_engine(engine)
-    rows = {label: summary(result) for label, result in results.items()}
-    formulation = FORMULATIONS[int(base.get("formulation", 2))]
+    with labelled_progress(args.quiet) as update:
+        results = api.cases(parameters=base, progress=update, **_run_options(args))
+    rows = {label: result.summary for label, result in results.items()}
+    formulation = _formulation(base)
     say(args, f"FIAC ({formulation} formulation), {args.engine} engine, "
               f"{args.stop_time:g} s at a step of {args.step_size:g} s")
     say(args, format_table(rows, "case"))
@@ -128,24 +109,26 @@ def command_cases(args: argparse.Namespace) -> int:
                        "Dynamic signal r and unmodeled dynamics zeta"),
     ]
     say(args, "figures: " + ", ".join(str(path) for path in written))
+    failed = [label for label, result in results.items() if not result.ok]
+    if failed:
+        raise CommandError(f"{', '.join(failed)} stopped early: "
+                           + "; ".join(results[label].message.splitlines()[0]
+                                       for label in failed))
     return 0
 
 
 def command_compare(args: argparse.Namespace) -> int:
-    """The paper's Figs. 2-3 comparison as parameter settings."""
+    """The paper's Figs. 2-3 comparison as parameter settings (a controller that leaves its
+    band is part of the comparison: the exit code is 0)."""
     from fiac.plots import state_figure
 
     base = parameters_from(args)
-    base.setdefault("disturbance_case", 1)
-    engine = make_engine(args)
-    results: dict[str, SimulationResult] = {}
-    try:
-        for label, settings in COMPARISONS.items():
-            results[label] = run_engine(engine, {**base, **settings}, args, label)
-    finally:
-        close_engine(engine)
-    say(args, f"Comparison (Figs. 2-3), case {base['disturbance_case']}, {args.engine} engine")
-    say(args, format_table({label: summary(r) for label, r in results.items()}, "controller"))
+    case = base.pop("disturbance_case", 1)
+    with labelled_progress(args.quiet) as update:
+        results = api.compare(case=case, parameters=base, progress=update,
+                              **_run_options(args))
+    say(args, f"Comparison (Figs. 2-3), case {case}, {args.engine} engine")
+    say(args, format_table({label: r.summary for label, r in results.items()}, "controller"))
     data = {label: result.data for label, result in results.items()}
     out = Path(args.output_dir)
     written = [state_figure(data, state, out / f"compare_{state}.png",
@@ -157,9 +140,12 @@ def command_compare(args: argparse.Namespace) -> int:
 def command_crosscheck(args: argparse.Namespace) -> int:
     """FMI cross-check artefacts for both FMUs, each validated with fmpy."""
     from fiac.crosscheck import write_crosscheck
+    from fiac.validation import check_files
 
+    folder = models_folder(args.fmus, args.fmi, args.models)
+    check_files("fiac", folder, args.fmi)
     reports = write_crosscheck(Path(args.directory), stop_time=args.stop_time,
-                               step_size=args.step_size, models=args.models)
+                               step_size=args.step_size, models=folder)
     failed = False
     for report in reports:
         say(args, f"{report.model}: {report.directory}")
@@ -181,83 +167,238 @@ def command_host_env(args: argparse.Namespace) -> int:
     return 0
 
 
+#: The columns of ``fiac parameters``: heading and how to show a parameter.
+PARAMETER_COLUMNS = (
+    ("name", lambda p: p.name),
+    ("fmu", lambda p: p.fmu),
+    ("type", lambda p: p.kind),
+    ("default", lambda p: str(p.default).lower() if p.kind == "Boolean" else f"{p.default:g}"),
+    ("unit", lambda p: p.unit),
+    ("range", lambda p: p.range_text()),
+    ("tunable", lambda p: "yes" if p.tunable else "no"),
+    ("description", lambda p: p.description),
+)
+
+
+def format_parameters(parameters: Sequence[Parameter], style: str) -> str:
+    """The declared parameters as an aligned text table, a markdown table or CSV."""
+    headings = [heading for heading, _ in PARAMETER_COLUMNS]
+    cells = [[show(p) for _, show in PARAMETER_COLUMNS] for p in parameters]
+    if style == "csv":
+        buffer = io.StringIO()
+        writer = csv.writer(buffer, lineterminator="\n")
+        writer.writerows([headings, *cells])
+        return buffer.getvalue().rstrip("\n")
+    if style == "markdown":
+        escaped = [[cell.replace("|", "\\|") for cell in row] for row in cells]
+        return "\n".join(["| " + " | ".join(headings) + " |",
+                          "|" + "---|" * len(headings),
+                          *("| " + " | ".join(row) + " |" for row in escaped)])
+    widths = [max(len(row[i]) for row in [headings, *cells]) for i in range(len(headings) - 1)]
+    return "\n".join("  ".join([*(cell.ljust(w) for cell, w in zip(row, widths, strict=False)),
+                                row[-1]]).rstrip() for row in [headings, *cells])
+
+
+def command_parameters(args: argparse.Namespace) -> int:
+    """List every parameter of both FMUs from its declaration: name, FMU, type, default,
+    unit, range, whether it may change during a run, description."""
+    print(format_parameters(PARAMETERS, args.format))
+    return 0
+
+
+def command_sweep(args: argparse.Namespace) -> int:
+    """Run a sweep on Dask; write one row per run (--output), a heat map (--plot) and print
+    the table head. Runs that violate a band or fail are rows: the exit code is still 0."""
+    import os
+
+    from tqdm import tqdm
+
+    from fiac.sweep import output_format, plot_axes, spec_from_args, table_head, tls_security
+    from fiac.validation import require_extra
+
+    spec = spec_from_args(args)
+    output = Path(args.output) if args.output else None
+    if output is not None:
+        output_format(output)
+        require_extra("sweep", "--output", ["pyarrow"])
+    if args.plot:
+        plot_axes(spec)
+    security = (tls_security(args.tls_ca_file, args.tls_cert, args.tls_key)
+                if args.tls_ca_file or args.tls_cert or args.tls_key else None)
+    where = (f"the cluster at {args.scheduler}" if args.scheduler else "this process"
+             if args.workers == 0 else f"{args.workers or os.cpu_count()} local workers")
+    say(args, f"sweep: {len(spec)} runs of {spec.stop_time:g} s (step {spec.step_size:g} s) "
+              f"on {where}")
+    counts = {"violation": 0, "error": 0}
+    with tqdm(total=len(spec), desc="sweep", unit="run", file=sys.stderr, disable=args.quiet,
+              leave=False, dynamic_ncols=True) as bar:
+
+        def progress(done: list[dict[str, object]]) -> None:
+            for metrics in done:
+                if metrics["status"] in counts:
+                    counts[str(metrics["status"])] += 1
+            bar.set_postfix(counts, refresh=False)
+            bar.update(len(done))
+
+        result = api.sweep(spec=spec, fmus=args.fmus, fmi=args.fmi, engine=args.engine,
+                           models=args.models, scheduler=args.scheduler, workers=args.workers,
+                           security=security, chunk_size=args.chunk_size, progress=progress)
+    rows, statuses = result.rows, result.counts
+    if output is not None:
+        result.write(output)
+        say(args, f"wrote {output} ({len(rows)} rows)")
+    if args.plot:
+        say(args, f"wrote {result.heatmap(args.plot)}")
+    say(args, table_head(spec, rows))
+    say(args, f"{len(rows)} runs in {result.elapsed:.1f} s "
+              f"({len(rows) / result.elapsed:.2f} runs/s): {statuses['ok']} ok, "
+              f"{statuses['violation']} violation, {statuses['error']} error")
+    return 0
+
+
 # -- parser ---------------------------------------------------------------------------------
+
+def _model_options(parser: argparse.ArgumentParser) -> None:
+    """--fmus, --fmi and --models: which FMUs run."""
+    parser.add_argument("--fmus", choices=FMU_FAMILIES, default="python",
+                        help="the FMU family: python = the pythonfmu FMUs in models/, native = "
+                             "the C FMUs in models/native/<FMI version>/")
+    parser.add_argument("--fmi", type=int, choices=FMI_VERSIONS, default=2,
+                        help="FMI version of the native FMUs")
+    parser.add_argument("--models", type=Path, metavar="DIR",
+                        help="another folder with FIACPlant.fmu, FIACController.fmu and "
+                             "FIACLoop.ssp (instead of --fmus/--fmi)")
+
+
+def _add_sweep_parser(sub: argparse._SubParsersAction, parents: list[argparse.ArgumentParser],
+                      run: argparse.ArgumentParser) -> None:
+    """The ``sweep`` subcommand."""
+    sweep = sub.add_parser(
+        "sweep", parents=parents, help="parameter sweeps and Monte-Carlo runs on Dask",
+        formatter_class=_HelpFormatter,
+        description=command_sweep.__doc__ + " Runs = every grid point x --samples; see "
+        "docs/sweeps.md. Needs the sweep extra (pip install 'fiac[sweep]').")
+    sweep.add_argument("--spec", metavar="TOML",
+                       help="the sweep as a TOML file ([grid], [random], [set], samples, seed, "
+                            "stop_time, step_size); command-line options replace its entries")
+    sweep.add_argument("--grid", action="append", default=[],
+                       metavar="NAME=START:STOP:N|NAME=V1,V2,...",
+                       help="a grid parameter: N evenly spaced values, ends included (Integer "
+                            "and Boolean: rounded, repeats dropped), or a list (repeatable; "
+                            "full factorial)")
+    sweep.add_argument("--random", action="append", default=[], metavar="NAME=LOW:HIGH",
+                       help="a parameter drawn uniformly per run (Integer/Boolean: an integer "
+                            "in [LOW, HIGH]) (repeatable)")
+    sweep.add_argument("--samples", type=int, metavar="N",
+                       help="runs per grid point, each with its own random draws (default 1)")
+    sweep.add_argument("--seed", type=int, metavar="S",
+                       help="seed: run i draws from numpy default_rng([S, i]) (default 0)")
+    sweep.add_argument("--case", type=int, choices=(0, 1, 2, 3),
+                       help="fixed disturbance case: 1-3 = Table 2, 0 = custom amplitudes "
+                            "(default: the FMU's, 1)")
+    sweep.add_argument("--scheduler", metavar="tcp://HOST:PORT|tls://HOST:PORT",
+                       help="run on this dask.distributed scheduler instead of a local cluster "
+                            "(tls:// with the --tls-* certificates: see docs/sweeps.md)")
+    sweep.add_argument("--tls-ca-file", metavar="PEM",
+                       help="CA certificate that signed the scheduler's and workers' "
+                            "certificates (tls:// scheduler)")
+    sweep.add_argument("--tls-cert", metavar="PEM",
+                       help="this client's certificate (tls:// scheduler)")
+    sweep.add_argument("--tls-key", metavar="PEM",
+                       help="this client's private key, if not in the --tls-cert file")
+    sweep.add_argument("--workers", type=int, metavar="N",
+                       help="worker processes of the local cluster (default: one per core; "
+                            "0: no Dask, run serially in this process)")
+    sweep.add_argument("--chunk-size", type=int, metavar="N",
+                       help="runs per Dask task (default: about 4 tasks per worker, at most 64)")
+    sweep.add_argument("--output", metavar="FILE",
+                       help="one row per run: Parquet (.parquet, .pq) or CSV (.csv)")
+    sweep.add_argument("--plot", metavar="PNG",
+                       help="heat map of the min margin over the first two grid parameters")
+    sweep.set_defaults(handler=command_sweep, time_defaults=(run.get_default("stop_time"),
+                                                             run.get_default("step_size")))
+
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``fiac`` and its subcommands."""
     from fiac.engines import ENGINE_NAMES
 
-    parser = _Parser(prog="fiac", description=__doc__,
-                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--version", action="version", version=_version())
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND",
-                                parser_class=_Parser)
+    parser = _Parser(prog="fiac", description=__doc__, formatter_class=_HelpFormatter)
+    parser.add_argument("--version", action="version", version=f"fiac {_version()}")
+    sub = parser.add_subparsers(dest="command", required=True, title="commands",
+                                metavar="COMMAND", parser_class=_Parser)
 
     quiet = _Parser(add_help=False)
     quiet.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
+    models = _Parser(add_help=False)
+    _model_options(models)
     run = _Parser(add_help=False)
     run.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                     help="set any FMU parameter of the plant or the controller (repeatable)")
+                     help="set any FMU parameter of the plant or the controller (repeatable; "
+                          "fiac parameters lists them)")
     run.add_argument("--formulation", choices=list(FORMULATIONS.values()),
                      help="controller formulation (default: corrected)")
-    run.add_argument("--stop-time", type=positive_seconds, default=20.0,
-                     help="seconds (default 20)")
+    run.add_argument("--stop-time", type=positive_seconds, default=20.0, help="seconds")
     run.add_argument("--step-size", type=positive_seconds, default=1e-3,
-                     help="communication step in seconds (default 1e-3)")
+                     help="communication step in seconds")
     run.add_argument("--engine", choices=ENGINE_NAMES, default="fiac",
-                     help="co-simulation master (default: fiac, the fmpy master)")
-    run.add_argument("--models", type=Path, metavar="DIR",
-                     help="folder with FIACPlant.fmu and FIACController.fmu (default: models/)")
+                     help="co-simulation master: fiac = the fmpy master; fmpy-ssp, libcosim "
+                          "run FIACLoop.ssp; inprocess = the core without FMI")
+    output = _Parser(add_help=False)
+    output.add_argument("--output-interval", type=positive_seconds, metavar="SECONDS",
+                        help="keep a row every SECONDS (a multiple of the step) in the CSV and "
+                             "the figures (default: every step)")
 
-    simulate = sub.add_parser("simulate", parents=[quiet, run], help="one run",
-                              description=command_simulate.__doc__)
+    def command(name: str, handler: object, text: str, parents: list[argparse.ArgumentParser],
+                ) -> argparse.ArgumentParser:
+        added = sub.add_parser(name, parents=parents, help=text, formatter_class=_HelpFormatter,
+                               description=handler.__doc__)  # type: ignore[attr-defined]
+        added.set_defaults(handler=handler)
+        return added
+
+    simulate = command("simulate", command_simulate, "one run: table, CSV, figure",
+                       [quiet, run, models, output])
     simulate.add_argument("--case", type=int, choices=(0, 1, 2, 3),
-                          help="disturbance case: 1-3 = Table 2, 0 = custom amplitudes")
-    simulate.add_argument("--output", metavar="CSV", help="write the result as CSV")
+                          help="disturbance case: 1-3 = Table 2, 0 = custom amplitudes "
+                               "(default: the FMU's, 1)")
+    simulate.add_argument("--output", metavar="CSV", help="write the result as fmpy's CSV")
     simulate.add_argument("--plot", metavar="PNG", help="draw x1, x2 and u")
-    simulate.set_defaults(handler=command_simulate)
 
-    cases = sub.add_parser("cases", parents=[quiet, run], help="cases 1-3: table and figures",
-                           description=command_cases.__doc__)
-    cases.add_argument("--output-dir", default="results", help="figures folder (results)")
-    cases.set_defaults(handler=command_cases)
+    cases = command("cases", command_cases, "the main job: cases 1-3, table and figures",
+                    [quiet, run, models, output])
+    cases.add_argument("--output-dir", default="results", help="figures folder")
 
-    compare = sub.add_parser("compare", parents=[quiet, run],
-                             help="the paper's Figs. 2-3 comparison",
-                             description=command_compare.__doc__)
-    compare.add_argument("--case", type=int, choices=(0, 1, 2, 3),
-                         help="disturbance case (default 1)")
-    compare.add_argument("--output-dir", default="results", help="figures folder (results)")
-    compare.set_defaults(handler=command_compare)
+    compare = command("compare", command_compare, "the paper's Figs. 2-3 comparison",
+                      [quiet, run, models, output])
+    compare.add_argument("--case", type=int, choices=(0, 1, 2, 3), default=1,
+                         help="disturbance case")
+    compare.add_argument("--output-dir", default="results", help="figures folder")
 
-    cross = sub.add_parser("crosscheck", parents=[quiet], help="FMI cross-check artefacts",
-                           description=command_crosscheck.__doc__)
+    _add_sweep_parser(sub, [quiet, run, models], run)
+
+    cross = command("crosscheck", command_crosscheck, "FMI cross-check artefacts",
+                    [quiet, models])
     cross.add_argument("directory", nargs="?", default="crosscheck", metavar="DIR",
-                       help="output folder (default crosscheck)")
-    cross.add_argument("--stop-time", type=positive_seconds, default=20.0,
-                       help="seconds (default 20)")
+                       help="output folder")
+    cross.add_argument("--stop-time", type=positive_seconds, default=20.0, help="seconds")
     cross.add_argument("--step-size", type=positive_seconds, default=1e-2,
-                       help="step of the reference runs (default 1e-2: keeps each CSV under "
-                            "the cross-check's 1 MB)")
-    cross.add_argument("--models", type=Path, metavar="DIR",
-                       help="folder with FIACPlant.fmu and FIACController.fmu (default: models/)")
-    cross.set_defaults(handler=command_crosscheck)
+                       help="step of the reference runs (1e-2 keeps each CSV under the "
+                            "cross-check's 1 MB)")
 
-    host = sub.add_parser("host-env", parents=[quiet],
-                          help="environment for C hosts (LD_PRELOAD, PYTHONHOME, PYTHONPATH)",
-                          description=command_host_env.__doc__)
-    host.set_defaults(handler=command_host_env)
+    listing = command("parameters", command_parameters,
+                      "list every FMU parameter (default, unit, range)", [quiet])
+    listing.add_argument("--format", choices=("plain", "markdown", "csv"), default="plain",
+                         help="output format")
 
-    from fiac.sweep import add_parser as add_sweep_parser
-
-    add_sweep_parser(sub, quiet, run)
+    command("host-env", command_host_env,
+            "environment for C hosts (LD_PRELOAD, PYTHONHOME, PYTHONPATH)", [quiet])
     return parser
 
 
 def _version() -> str:
-    import fiac
+    from fiac.core import __version__
 
-    return f"fiac {fiac.__version__}"
+    return __version__
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -273,7 +414,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"{parser.prog}: interrupted", file=sys.stderr)
         return 1
-    except (CommandError, FiacError, ValueError, ArithmeticError, OSError, RuntimeError) as error:
+    except (CommandError, FiacError, SettingsError, ValueError, ArithmeticError, OSError,
+            RuntimeError) as error:
         text = " ".join(str(error).split()) or type(error).__name__
         print(f"{parser.prog} {args.command}: error: {text}", file=sys.stderr)
         return 1

@@ -7,14 +7,14 @@ for its helpers.
 from __future__ import annotations
 
 import argparse
-import difflib
 import math
 import sys
 from collections.abc import Callable, Iterator, Mapping
-from contextlib import contextmanager
+from contextlib import ExitStack, contextmanager
 
 from fiac.core.errors import FiacError
 from fiac.core.parameters import BY_NAME, Parameter, formulation_code
+from fiac.validation import closest
 
 #: Runs expected to take longer than this (seconds) show a progress bar.
 PROGRESS_DELAY = 2.0
@@ -22,7 +22,6 @@ PROGRESS_DELAY = 2.0
 
 class CommandError(Exception):
     """An error the command line reports as one line."""
-
 
 
 # -- parameter options ----------------------------------------------------------------------
@@ -39,7 +38,8 @@ def positive_seconds(text: str) -> float:
 
 
 def parse_value(parameter: Parameter, text: str) -> object:
-    """The value of ``text`` for ``parameter``'s FMI type (range checked by the FMU)."""
+    """The value of ``text`` for ``parameter``'s FMI type (the range is checked by
+    :func:`fiac.validation.check_parameters` before a run)."""
     try:
         if parameter.kind == "Boolean":
             lowered = text.strip().lower()
@@ -65,9 +65,7 @@ def parse_assignment(text: str) -> tuple[str, object]:
     if not separator or not name:
         raise CommandError(f"--set {text}: expected NAME=VALUE")
     if name not in BY_NAME:
-        close = difflib.get_close_matches(name, BY_NAME, n=3)
-        hint = f"; did you mean {', '.join(close)}?" if close else ""
-        raise CommandError(f"--set {text}: unknown parameter {name!r}{hint}")
+        raise CommandError(f"--set {text}: unknown parameter {name!r}{closest(name, BY_NAME)}")
     return name, parse_value(BY_NAME[name], value)
 
 
@@ -102,6 +100,23 @@ def progress_bar(description: str, quiet: bool) -> Iterator[Callable[[float], No
         yield update
     finally:
         bar.close()
+
+
+@contextmanager
+def labelled_progress(quiet: bool) -> Iterator[Callable[[str, float], None]]:
+    """A progress callback (label, fraction done) drawing one bar per label in turn, as
+    :func:`progress_bar` does."""
+    with ExitStack() as stack:
+        current: dict[str, Callable[[float], None]] = {}
+
+        def update(label: str, fraction: float) -> None:
+            if label not in current:
+                stack.close()
+                current.clear()
+                current[label] = stack.enter_context(progress_bar(label, quiet))
+            current[label](fraction)
+
+        yield update
 
 
 def say(args: argparse.Namespace, text: str) -> None:

@@ -24,7 +24,6 @@ import itertools
 import logging
 import math
 import os
-import sys
 import tempfile
 import threading
 import time
@@ -38,15 +37,19 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from fiac.analysis import summary
-from fiac.console import CommandError, format_table, parameters_from, parse_value, say
+from fiac.console import CommandError, format_table, parameters_from, parse_value
 from fiac.core.errors import ParameterError
 from fiac.core.parameters import BY_NAME, Parameter, Value
-from fiac.cosim import (
-    CosimError,
-    CoSimulation,
-    split_parameters,
-)
+from fiac.cosim import CoSimulation
 from fiac.simulate import SimulationResult, communication_points, result_dtype
+from fiac.validation import (
+    SettingsError,
+    check_files,
+    check_parameters,
+    closest,
+    models_folder,
+    require_extra,
+)
 
 if TYPE_CHECKING:
     from distributed import Client
@@ -191,10 +194,8 @@ def _draw(rng: np.random.Generator, parameter: Parameter, low: Value, high: Valu
 
 def _declared(name: str, where: str) -> Parameter:
     """The declared parameter ``name``; CommandError naming close matches otherwise."""
-    try:
-        split_parameters({name: None})
-    except CosimError as error:
-        raise CommandError(f"{where}: {error}") from None
+    if name not in BY_NAME:
+        raise CommandError(f"{where}: unknown parameter {name!r}{closest(name, BY_NAME)}")
     return BY_NAME[name]
 
 
@@ -231,6 +232,8 @@ def _grid(parameter: Parameter, entry: object, where: str) -> list[Value]:
     """
     if isinstance(entry, str) and ":" not in entry:
         entry = [item.strip() for item in entry.split(",")]
+    if isinstance(entry, (tuple, np.ndarray)):
+        entry = list(entry.tolist() if isinstance(entry, np.ndarray) else entry)
     if isinstance(entry, list):
         if not entry:
             raise CommandError(f"{where}: an empty list of values")
@@ -257,7 +260,7 @@ def _bounds(parameter: Parameter, entry: object, where: str) -> tuple[Value, Val
     """The (low, high) of a random entry: ``"LOW:HIGH"``, ``[low, high]`` or {low, high}."""
     if isinstance(entry, str) and entry.count(":") == 1:
         low, high = (part.strip() for part in entry.split(":"))
-    elif isinstance(entry, list) and len(entry) == 2:
+    elif isinstance(entry, (list, tuple)) and len(entry) == 2:
         low, high = entry
     elif isinstance(entry, dict) and set(entry) == {"low", "high"}:
         low, high = entry["low"], entry["high"]
@@ -330,6 +333,44 @@ def load_spec(path: str | Path) -> SweepSpec:
                                **numbers), str(path))
 
 
+def build_spec(base: SweepSpec, grid: Mapping[str, object], random: Mapping[str, object],
+               fixed: Mapping[str, object], *, samples: int | None = None,
+               seed: int | None = None, stop_time: float | None = None,
+               step_size: float | None = None, where: str = "") -> SweepSpec:
+    """``base`` with the entries of ``grid`` (values as :func:`_grid` reads them), ``random``
+    ((low, high) or ``"LOW:HIGH"``) and ``fixed`` replacing those of the same names, and the
+    numbers that are not None; checked (:meth:`SweepSpec.check` and :func:`check_runs`)."""
+    def place(section: str, name: str) -> str:
+        return f"{where}{section} {name}".strip()
+
+    spec = base.merged(_disjoint(SweepSpec(
+        {name: _grid(_declared(name, place("grid", name)), entry, place("grid", name))
+         for name, entry in grid.items()},
+        {name: _bounds(_declared(name, place("random", name)), entry, place("random", name))
+         for name, entry in random.items()},
+        {name: _value(_declared(name, place("set", name)), value, place("set", name))
+         for name, value in fixed.items()}), where.strip() or "the sweep"))
+    numbers = {"samples": samples, "seed": seed, "stop_time": stop_time,
+               "step_size": step_size}
+    spec = replace(spec, **{key: value for key, value in numbers.items() if value is not None})
+    spec.check()
+    check_runs(spec)
+    return spec
+
+
+def check_runs(spec: SweepSpec) -> None:
+    """SettingsError naming the first run whose parameters cannot run together (custom
+    amplitudes with a case of Table 2, u_min not below u_max, an initial state outside its
+    band): checked for every run before the first starts."""
+    for run in spec.runs():
+        try:
+            check_parameters(spec.parameters(run))
+        except SettingsError as error:
+            swept = ", ".join(f"{name} = {_short(value)}" for name, value in run.values.items())
+            raise SettingsError(f"run {run.index}{f' ({swept})' if swept else ''}: "
+                                f"{error}") from None
+
+
 def spec_from_args(args: argparse.Namespace) -> SweepSpec:
     """The sweep of the command line: --spec, with --grid, --random, --set, --case and
     --formulation replacing the file's entries of the same names, and --samples, --seed,
@@ -343,22 +384,12 @@ def spec_from_args(args: argparse.Namespace) -> SweepSpec:
     for text in args.random:
         parameter, rest, where = _option("--random", text)
         random[parameter.name] = _bounds(parameter, rest, where)
-    fixed = {name: _value(BY_NAME[name], value, f"--set {name}={value}")
-             for name, value in parameters_from(args).items()}
-    spec = base.merged(_disjoint(SweepSpec(grid, random, fixed), "command line"))
     default_stop, default_step = args.time_defaults
-    overrides: dict[str, object] = {}
-    if args.samples is not None:
-        overrides["samples"] = args.samples
-    if args.seed is not None:
-        overrides["seed"] = args.seed
-    if not args.spec or args.stop_time != default_stop:
-        overrides["stop_time"] = args.stop_time
-    if not args.spec or args.step_size != default_step:
-        overrides["step_size"] = args.step_size
-    spec = replace(spec, **overrides)
-    spec.check()
-    return spec
+    return build_spec(
+        base, grid, random, parameters_from(args), samples=args.samples, seed=args.seed,
+        stop_time=args.stop_time if not args.spec or args.stop_time != default_stop else None,
+        step_size=args.step_size if not args.spec or args.step_size != default_step else None,
+        where="command line ")
 
 
 # -- running on a worker --------------------------------------------------------------------
@@ -526,25 +557,123 @@ def _run_on(client: Client, fmus: FmuFiles | None, engine: str, spec: SweepSpec,
         client.cancel(list(futures))
 
 
+def tls_security(ca_file: str | Path | None, cert: str | Path | None,
+                 key: str | Path | None = None) -> object:
+    """The ``distributed.Security`` of a client of a ``tls://`` scheduler: the CA certificate
+    that signed the scheduler's and the workers' certificates, this client's certificate and
+    its private key (None: in the certificate file). Encryption is required."""
+    from distributed import Security
+
+    if ca_file is None or cert is None:
+        raise SettingsError("TLS needs the CA certificate and this client's certificate "
+                            "(--tls-ca-file and --tls-cert; --tls-key if the key is a file "
+                            "of its own)")
+    for path in (ca_file, cert, key):
+        if path is not None and not Path(path).is_file():
+            raise SettingsError(f"{path} does not exist")
+    return Security(tls_ca_file=str(ca_file), tls_client_cert=str(cert),
+                    tls_client_key=str(key) if key is not None else None,
+                    require_encryption=True)
+
+
 @contextmanager
-def dask_client(scheduler: str | None, workers: int | None) -> Iterator[Client]:
-    """A client of the cluster at ``scheduler``, or of a new LocalCluster of ``workers``
-    single-threaded processes (default: one per core), closed afterwards."""
+def dask_client(scheduler: str | None, workers: int | None,
+                security: object = None) -> Iterator[Client]:
+    """A client of the cluster at ``scheduler`` (``tls://`` with ``security``, a
+    ``distributed.Security``; None: Dask's configuration), or of a new LocalCluster of
+    ``workers`` single-threaded processes (default: one per core), closed afterwards."""
     from distributed import Client, LocalCluster
 
     if scheduler:
+        tls = scheduler.startswith("tls://")
+        if security is not None and not tls:
+            raise SettingsError(f"TLS certificates are given but the scheduler address "
+                                f"{scheduler} is not tls://")
         try:
-            client = Client(scheduler, timeout=10)
-        except (OSError, TimeoutError) as error:
-            raise CommandError(f"cannot reach the Dask scheduler at {scheduler}: "
-                               f"{error}") from None
+            client = Client(scheduler, timeout=10, security=security)
+        except (OSError, TimeoutError, ValueError, TypeError) as error:
+            hint = (" (a tls:// scheduler needs --tls-ca-file, --tls-cert and --tls-key, or "
+                    "Dask's distributed.comm.tls configuration)" if tls and security is None
+                    else "")
+            raise SettingsError(f"cannot reach the Dask scheduler at {scheduler}: "
+                                f"{type(error).__name__}: {error}{hint}") from None
         with client:
             yield client
         return
+    if security is not None:
+        raise SettingsError("TLS certificates are for a scheduler given by a tls:// address; "
+                            "the local cluster does not use them")
     with LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
                       processes=True, dashboard_address=":0",
                       silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
         yield client
+
+
+#: The engines a sweep runs: the fiac master on the FMUs, or the in-process loop.
+SWEEP_ENGINES = ("fiac", "inprocess")
+
+
+@dataclass
+class SweepResult:
+    """A finished sweep: its spec, one row per run (in run order; the columns of
+    :meth:`SweepSpec.schema`) and the wall time in seconds."""
+
+    spec: SweepSpec
+    rows: list[dict[str, object]] = field(repr=False)
+    elapsed: float
+
+    def __len__(self) -> int:
+        return len(self.rows)
+
+    def __getitem__(self, column: str) -> np.ndarray:
+        """One column over the runs (``result["min_margin"]``, ``result["status"]``)."""
+        return np.array([row[column] for row in self.rows])
+
+    @property
+    def counts(self) -> Counter:
+        """Runs by status (``ok``, ``violation``, ``error``)."""
+        return Counter(str(row["status"]) for row in self.rows)
+
+    def write(self, path: str | Path) -> Path:
+        """The rows as Parquet (.parquet, .pq) or CSV (.csv), by the extension."""
+        write_results(self.spec, self.rows, Path(path))
+        return Path(path)
+
+    def heatmap(self, path: str | Path) -> Path:
+        """The min margin over the first two grid parameters (:func:`heatmap`)."""
+        return heatmap(self.spec, self.rows, Path(path))
+
+
+def execute(spec: SweepSpec, fmus: str = "python", fmi: int = 2, engine: str = "fiac",
+            models: str | Path | None = None, scheduler: str | None = None,
+            workers: int | None = None, security: object = None,
+            chunk_size: int | None = None,
+            progress: Callable[[list[Metrics]], object] | None = None) -> SweepResult:
+    """Run a checked ``spec`` (:func:`build_spec`): on the cluster at ``scheduler``, on a new
+    local cluster of ``workers`` processes, or serially here (``workers=0``)."""
+    if engine not in SWEEP_ENGINES:
+        raise SettingsError(f"a sweep runs the engines {', '.join(SWEEP_ENGINES)}, not "
+                            f"{engine!r}")
+    if scheduler and workers is not None:
+        raise SettingsError("--workers sizes the local cluster: leave it out with --scheduler")
+    if workers is not None and workers < 0:
+        raise SettingsError(f"--workers {workers}: expected 0 (serial) or more")
+    if chunk_size is not None and chunk_size < 1:
+        raise SettingsError(f"--chunk-size {chunk_size}: expected at least 1")
+    if workers != 0:
+        require_extra("sweep", "a sweep on Dask", ["distributed"])
+    files = None
+    if engine == "fiac":
+        folder = models_folder(fmus, fmi, models)
+        check_files(engine, folder, fmi)
+        files = FmuFiles.read(folder)
+    clock = time.perf_counter()
+    if workers == 0:
+        rows = run_sweep(spec, files, None, engine, chunk_size, progress)
+    else:
+        with dask_client(scheduler, workers, security) as client:
+            rows = run_sweep(spec, files, client, engine, chunk_size, progress)
+    return SweepResult(spec, rows, time.perf_counter() - clock)
 
 
 # -- results --------------------------------------------------------------------------------
@@ -644,100 +773,3 @@ def table_head(spec: SweepSpec, rows: Sequence[Mapping[str, object]],
                 for row in rows[:count]}
     more = f"\n... and {len(rows) - count} more runs" if len(rows) > count else ""
     return format_table(labelled, "run") + more
-
-
-# -- the subcommand -------------------------------------------------------------------------
-
-def command_sweep(args: argparse.Namespace) -> int:
-    """Run a sweep on Dask; write one row per run (--output), a heat map (--plot) and print
-    the table head. Runs that violate a band or fail are rows: the exit code is still 0."""
-    from tqdm import tqdm
-
-    if args.scheduler and args.workers is not None:
-        raise CommandError("--workers sizes the local cluster: leave it out with --scheduler")
-    if args.workers is not None and args.workers < 0:
-        raise CommandError(f"--workers {args.workers}: expected 0 (serial) or more")
-    if args.chunk_size is not None and args.chunk_size < 1:
-        raise CommandError(f"--chunk-size {args.chunk_size}: expected at least 1")
-    spec = spec_from_args(args)
-    output = Path(args.output) if args.output else None
-    if output is not None:
-        output_format(output)
-    if args.plot:
-        plot_axes(spec)
-    fmus = FmuFiles.read(args.models) if args.engine == "fiac" else None
-    where = (f"the cluster at {args.scheduler}" if args.scheduler else "this process"
-             if args.workers == 0 else f"{args.workers or os.cpu_count()} local workers")
-    say(args, f"sweep: {len(spec)} runs of {spec.stop_time:g} s (step {spec.step_size:g} s) "
-              f"on {where}")
-    counts = {"violation": 0, "error": 0}
-    clock = time.perf_counter()
-    with tqdm(total=len(spec), desc="sweep", unit="run", file=sys.stderr, disable=args.quiet,
-              leave=False, dynamic_ncols=True) as bar:
-
-        def progress(done: list[Metrics]) -> None:
-            for metrics in done:
-                if metrics["status"] in counts:
-                    counts[str(metrics["status"])] += 1
-            bar.set_postfix(counts, refresh=False)
-            bar.update(len(done))
-
-        if args.workers == 0:
-            rows = run_sweep(spec, fmus, None, args.engine, args.chunk_size, progress)
-        else:
-            with dask_client(args.scheduler, args.workers) as client:
-                rows = run_sweep(spec, fmus, client, args.engine, args.chunk_size, progress)
-    elapsed = time.perf_counter() - clock
-    statuses = Counter(str(row["status"]) for row in rows)
-    if output is not None:
-        write_results(spec, rows, output)
-        say(args, f"wrote {output} ({len(rows)} rows)")
-    if args.plot:
-        say(args, f"wrote {heatmap(spec, rows, Path(args.plot))}")
-    say(args, table_head(spec, rows))
-    say(args, f"{len(rows)} runs in {elapsed:.1f} s ({len(rows) / elapsed:.2f} runs/s): "
-              f"{statuses['ok']} ok, {statuses['violation']} violation, "
-              f"{statuses['error']} error")
-    return 0
-
-
-def add_parser(sub: argparse._SubParsersAction, quiet: argparse.ArgumentParser,
-               run: argparse.ArgumentParser) -> argparse.ArgumentParser:
-    """Add the ``sweep`` subcommand to ``fiac``'s subparsers (parents: --quiet and the run
-    options --set, --formulation, --stop-time, --step-size, --engine)."""
-    sweep = sub.add_parser(
-        "sweep", parents=[quiet, run], help="parameter sweeps and Monte-Carlo runs on Dask",
-        description=command_sweep.__doc__ + " Runs = every grid point x --samples; see "
-        "docs/sweeps.md.")
-    sweep.add_argument("--spec", metavar="TOML",
-                       help="the sweep as a TOML file ([grid], [random], [set], samples, seed, "
-                            "stop_time, step_size); command-line options replace its entries")
-    sweep.add_argument("--grid", action="append", default=[],
-                       metavar="NAME=START:STOP:N|NAME=V1,V2,...",
-                       help="a grid parameter: N evenly spaced values, ends included (Integer "
-                            "and Boolean: rounded, repeats dropped), or a list (repeatable; "
-                            "full factorial)")
-    sweep.add_argument("--random", action="append", default=[], metavar="NAME=LOW:HIGH",
-                       help="a parameter drawn uniformly per run (Integer/Boolean: an integer "
-                            "in [LOW, HIGH]) (repeatable)")
-    sweep.add_argument("--samples", type=int, metavar="N",
-                       help="runs per grid point, each with its own random draws (default 1)")
-    sweep.add_argument("--seed", type=int, metavar="S",
-                       help="seed: run i draws from numpy default_rng([S, i]) (default 0)")
-    sweep.add_argument("--case", type=int, choices=(0, 1, 2, 3),
-                       help="fixed disturbance case: 1-3 = Table 2, 0 = custom amplitudes")
-    sweep.add_argument("--scheduler", metavar="tcp://HOST:PORT",
-                       help="run on this dask.distributed scheduler instead of a local cluster")
-    sweep.add_argument("--workers", type=int, metavar="N",
-                       help="worker processes of the local cluster (default: one per core; "
-                            "0: no Dask, run serially in this process)")
-    sweep.add_argument("--chunk-size", type=int, metavar="N",
-                       help="runs per Dask task (default: about 4 tasks per worker, at most 64)")
-    sweep.add_argument("--output", metavar="FILE",
-                       help="one row per run: Parquet (.parquet, .pq) or CSV (.csv)")
-    sweep.add_argument("--plot", metavar="PNG",
-                       help="heat map of the min margin over the first two grid parameters")
-    sweep.set_defaults(handler=command_sweep,
-                       time_defaults=(run.get_default("stop_time"),
-                                      run.get_default("step_size")))
-    return sweep

@@ -133,20 +133,154 @@ def test_errors_are_one_line_and_exit_1(argv: list[str], text: str, models: str,
     assert text in one_error_line(captured.err)
 
 
-def test_an_out_of_range_parameter_names_itself(models: str, capsys):
-    code = main(["simulate", "--set", "k0=-1", "--models", models, "--stop-time", "1"])
-    assert code == 1
+@pytest.mark.parametrize(("setting", "text"), [
+    ("k0=-1", "k0 = -1 is outside its range [0, 1e+06]"),
+    ("k0=nan", "k0 = nan is outside its range [0, 1e+06]"),
+    ("k2=inf", "k2 = inf is outside its range [0, 1e+06]"),
+    ("B=0.5", "B = 0.5 is outside its range [1, 100]"),
+    # inside its declared range [-100, 100] but outside band 1 at t = 0: (-1 - 1, 5 + 1), (63)
+    ("x1_start=7", "x1_start = 7 is outside the band of x1 at t = 0 s: (-2, 6)"),
+    ("x2_start=-7", "x2_start = -7 is outside the band of x2 at t = 0 s: (-7, 3)"),
+    ("u_min=200", "u_max = 100 is outside its range (u_min = 200, 1e+06]"),
+    ("d1_amplitude=1.5", "d1_amplitude = 1.5 is used only by the custom disturbance: "
+                         "disturbance_case = 1 takes Table 2's values; use --case 0"),
+    ("K0=3", "unknown parameter 'K0'; did you mean k0?"),
+    ("Use_RBFNN=1", "did you mean use_rbfnn?"),
+])
+def test_settings_are_checked_before_any_fmu_is_loaded(setting: str, text: str, monkeypatch,
+                                                       capsys):
+    def no_engine(*args: object, **kwargs: object) -> None:
+        raise AssertionError("an engine was created for settings that cannot run")
+
+    monkeypatch.setattr("fiac.api.engine", no_engine)
+    for command in ("simulate", "cases", "compare"):
+        assert main([command, "--set", setting, "--models", "/nonexistent"]) == 1
+        line = one_error_line(capsys.readouterr().err)
+        assert line.startswith(f"fiac {command}: error: ") and text in line, line
+
+
+def test_custom_amplitudes_run_with_case_0(models: str, tmp_path: Path, capsys):
+    """The amplitude that case 1 refuses changes the run with --case 0: d1 = 1.5 sin(0.1 t)
+    pushes x1 off x_d further than case 1's d1 = 0.1 sin(0.1 t)."""
+    errors = {}
+    for case in ("0", "1"):
+        csv = tmp_path / f"case{case}.csv"
+        extra = ["--set", "d1_amplitude=1.5"] if case == "0" else []
+        assert main(["simulate", "--case", case, *extra, "--stop-time", "8", "--models", models,
+                     "--output", str(csv), "--quiet"]) == 0
+        data = read_csv(csv)
+        late = data["time"] >= 5
+        errors[case] = np.max(np.abs(data["x1"][late] - data["x_d"][late]))
+    assert errors["0"] > 3 * errors["1"]
+
+
+@pytest.mark.parametrize(("damage", "text"), [
+    (lambda data: data[: len(data) // 2], "is not a readable archive"),
+    (lambda data: b"not an FMU", "is not a readable archive"),
+    (lambda data: data[:len(data) // 3] + bytes(16) + data[len(data) // 3 + 16:],
+     "is damaged"),
+])
+def test_a_damaged_fmu_is_one_line(damage, text: str, models: str, tmp_path: Path, capsys):
+    for name in ("FIACPlant.fmu", "FIACController.fmu"):
+        data = (Path(models) / name).read_bytes()
+        (tmp_path / name).write_bytes(damage(data) if name == "FIACPlant.fmu" else data)
+    assert main(["simulate", "--models", str(tmp_path), "--stop-time", "0.1"]) == 1
     line = one_error_line(capsys.readouterr().err)
-    assert "k0 = -1.0 is outside its allowed range [0, 1e+06]" in line
+    assert str(tmp_path / "FIACPlant.fmu") in line and text in line
+    assert "python build_fmu.py" in line
 
 
-@pytest.mark.parametrize("command", ["simulate", "cases", "compare", "crosscheck", "host-env",
-                                     "sweep"])
-def test_every_subcommand_has_help(command: str):
+@pytest.mark.parametrize(("argv", "text"), [
+    (["--fmus", "native"], "models/native/2.0/FIACPlant.fmu does not exist: build the FMUs "
+                           "with `python build_fmu.py`"),
+    (["--fmus", "native", "--fmi", "3", "--engine", "libcosim"],
+     "models/native/3.0/FIACLoop.ssp does not exist"),
+    (["--fmi", "3"], "the pythonfmu FMUs are FMI 2.0 only"),
+])
+def test_the_fmu_family_names_its_files(argv: list[str], text: str, tmp_path: Path,
+                                        monkeypatch, capsys):
+    monkeypatch.setattr("fiac.validation.MODELS_DIR", tmp_path / "models")
+    assert main(["simulate", *argv, "--stop-time", "0.1"]) == 1
+    assert text in one_error_line(capsys.readouterr().err)
+
+
+def test_output_interval_decimates_the_csv(models: str, tmp_path: Path, capsys):
+    full, sparse = tmp_path / "full.csv", tmp_path / "sparse.csv"
+    for path, extra in ((full, []), (sparse, ["--output-interval", "0.05"])):
+        assert main(["simulate", "--case", "3", "--stop-time", "2", "--models", models,
+                     "--output", str(path), "--quiet", *extra]) == 0
+    every, kept = read_csv(full), read_csv(sparse)
+    assert len(every) == 2001 and len(kept) == 41
+    np.testing.assert_allclose(kept["time"], np.linspace(0.0, 2.0, 41), atol=1e-12)
+    for name in ("x1", "x2", "u", "s0"):  # the same run, every 50th row of it
+        np.testing.assert_array_equal(kept[name], every[name][::50])
+    assert main(["simulate", "--stop-time", "1", "--output-interval", "0.0015",
+                 "--models", models]) == 1
+    assert "not a whole number of steps of 0.001 s" in one_error_line(capsys.readouterr().err)
+
+
+def test_cases_exits_1_when_a_case_leaves_its_band(models: str, tmp_path: Path, capsys):
+    """The paper's formulation leaves band 2 in case 3 at about 4.35 s (the spec's
+    independent implementation): the table and the figures are written, the exit code is 1."""
+    code = main(["cases", "--formulation", "paper", "--stop-time", "5", "--models", models,
+                 "--output-dir", str(tmp_path), "--output-interval", "0.01"])
+    assert code == 1
+    captured = capsys.readouterr()
+    assert "case 3" in captured.out and "left 4." in captured.out
+    line = one_error_line(captured.err)
+    assert "case 3" in line and "stopped early" in line
+    for name in ("x1_cases.png", "x2_cases.png", "adaptive_parameters.png", "r_zeta.png"):
+        assert (tmp_path / name).is_file()
+
+
+def test_parameters_lists_every_declaration(capsys):
+    import csv
+    import io
+
+    from fiac.core.parameters import PARAMETERS
+
+    assert main(["parameters", "--format", "csv"]) == 0
+    rows = list(csv.DictReader(io.StringIO(capsys.readouterr().out)))
+    assert [row["name"] for row in rows] == [p.name for p in PARAMETERS]
+    by_name = {row["name"]: row for row in rows}
+    assert by_name["k0"] == {"name": "k0", "fmu": "controller", "type": "Real",
+                             "default": "10", "unit": "", "range": "[0, 1e+06]",
+                             "tunable": "yes", "description": by_name["k0"]["description"]}
+    assert by_name["d1_frequency"]["unit"] == "rad/s"
+    assert by_name["use_u_limits"]["default"] == "false"
+    assert main(["parameters", "--format", "markdown"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].startswith("| name | fmu | type | default | unit | range |")
+    assert len(lines) == 2 + len(PARAMETERS)
+    assert main(["parameters"]) == 0
+    plain = capsys.readouterr().out.splitlines()
+    assert plain[0].split()[:3] == ["name", "fmu", "type"] and len(plain) == 1 + len(PARAMETERS)
+
+
+def test_top_level_help_lists_every_command_in_plain_text():
+    result = subprocess.run([sys.executable, "-m", "fiac.cli", "--help"], capture_output=True,
+                            text=True, timeout=60)
+    assert result.returncode == 0
+    for command in ("simulate", "cases", "compare", "sweep", "crosscheck", "parameters",
+                    "host-env"):
+        assert f"\n    {command}" in result.stdout, command
+    for markup in ("``", ":mod:", ":func:"):
+        assert markup not in result.stdout
+
+
+@pytest.mark.parametrize(("command", "default"), [
+    ("simulate", "(default: 0.001)"), ("cases", "(default: results)"),
+    ("compare", "(default: 1)"), ("crosscheck", "(default: crosscheck)"),
+    ("host-env", None), ("sweep", "(default: fiac)"), ("parameters", "(default: plain)")])
+def test_every_subcommand_has_help_with_its_defaults(command: str, default: str | None):
     result = subprocess.run([sys.executable, "-m", "fiac.cli", command, "--help"],
                             capture_output=True, text=True, timeout=60)
     assert result.returncode == 0
     assert "usage: fiac" in result.stdout
+    text = " ".join(result.stdout.split())
+    if default is not None:
+        assert default in text
+    assert "(default: None)" not in text and "``" not in text
 
 
 def test_usage_errors_exit_1_with_one_line():

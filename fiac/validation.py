@@ -1,0 +1,187 @@
+"""Settings checked before anything runs: parameter values against their declarations, the
+disturbance case against the custom amplitudes, the initial states against their bands at the
+start time, and the FMU files the chosen engine needs.
+
+The API (:mod:`fiac.api`), the command line and the sweeps call these before an FMU is
+loaded, so that a bad value is one readable line (``k0 = -1 is outside its range [0, 1e+06]``)
+and not an FMU's failed initialisation. The FMUs check the same declarations again for the
+hosts that are not fiac.
+"""
+
+from __future__ import annotations
+
+import difflib
+import zipfile
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+
+from fiac.core.bounds import bands
+from fiac.core.disturbances import CUSTOM, ignored_settings
+from fiac.core.errors import FiacError, ParameterError
+from fiac.core.parameters import (
+    BY_NAME,
+    CONTROLLER,
+    PLANT,
+    Value,
+    defaults,
+    formulation_code,
+    resolve,
+)
+from fiac.cosim import DEFAULT_CONTROLLER_FMU, DEFAULT_PLANT_FMU, MODELS_DIR
+from fiac.ssp import SSP_NAME
+
+#: The FMU families: the pythonfmu FMUs in models/, the C ones in models/native/<FMI version>/.
+FMU_FAMILIES = ("python", "native")
+#: FMI versions of the native family (the pythonfmu FMUs are FMI 2.0 only).
+FMI_VERSIONS = (2, 3)
+#: Engines that run the two FMUs themselves, and those that run the SSP package beside them.
+FMU_ENGINES, SSP_ENGINES = ("fiac",), ("fmpy-ssp", "libcosim")
+
+
+class SettingsError(FiacError, ValueError):
+    """A setting that cannot run, said in one line."""
+
+
+def show(value: object) -> str:
+    """A value as the messages print it: ``-1``, ``nan``, ``true``, ``'abc'``."""
+    if isinstance(value, bool):
+        return str(value).lower()
+    if isinstance(value, (int, float)):
+        return f"{value:g}"
+    return repr(value)
+
+
+def closest(name: str, names: Iterable[str]) -> str:
+    """ "; did you mean k0?" for the known names closest to ``name`` (a name differing only in
+    case comes first), or ""."""
+    names = list(names)
+    by_lower = {known.lower(): known for known in names}
+    same = [by_lower[name.lower()]] if name.lower() in by_lower else []
+    near = difflib.get_close_matches(name.lower(), list(by_lower), n=3)
+    matches = list(dict.fromkeys([*same, *(by_lower[match] for match in near)]))
+    return f"; did you mean {', '.join(matches)}?" if matches else ""
+
+
+def check_value(name: str, value: object) -> Value:
+    """``value`` of the parameter ``name`` converted to its FMI type and checked against its
+    declared range (``formulation`` also takes ``paper``/``corrected``); SettingsError else."""
+    declared = BY_NAME.get(name)
+    if declared is None:
+        raise SettingsError(f"unknown parameter {name!r}{closest(name, BY_NAME)}")
+    try:
+        if name == "formulation" and isinstance(value, str):
+            value = formulation_code(value)
+        return declared.check(value)
+    except ParameterError:
+        pass
+    kind_ok = (isinstance(value, bool) if declared.kind == "Boolean"
+               else isinstance(value, (int, float)) and not isinstance(value, bool))
+    if not kind_ok or (declared.kind == "Integer" and not float(value).is_integer()):
+        raise SettingsError(f"{name} = {show(value)} is not a {declared.kind} "
+                            f"(expected one in {declared.range_text()})") from None
+    raise SettingsError(f"{name} = {show(value)} is outside its range "
+                        f"{declared.range_text()}") from None
+
+
+def check_parameters(parameters: Mapping[str, object] | None,
+                     start_time: float = 0.0) -> dict[str, Value]:
+    """The given parameters, typed and checked, or SettingsError naming the first problem.
+
+    Checked: each value against its declaration (:func:`check_value`), the values of each FMU
+    together (:func:`fiac.core.parameters.resolve`: u_min below u_max), custom amplitudes and
+    frequencies given with a Table 2 case (which would ignore them: only case 0 uses them), and
+    the initial states strictly inside their bands (63) at ``start_time``.
+    """
+    given = {name: check_value(name, value) for name, value in (parameters or {}).items()}
+    resolved: dict[str, dict[str, Value]] = {}
+    for fmu in (PLANT, CONTROLLER):
+        try:
+            resolved[fmu] = resolve(fmu, {name: value for name, value in given.items()
+                                          if BY_NAME[name].fmu == fmu})
+        except ParameterError as error:
+            raise SettingsError(f"{error.name} = {show(error.value)} is outside its range "
+                                f"{error.allowed}") from None
+    plant = resolved[PLANT]
+    case = int(plant["disturbance_case"])
+    ignored = ignored_settings(case, plant, defaults(PLANT))
+    if ignored:
+        values = ", ".join(f"{name} = {show(plant[name])}" for name in ignored)
+        one = len(ignored) == 1
+        raise SettingsError(
+            f"{values} {'is' if one else 'are'} used only by the custom disturbance: "
+            f"disturbance_case = {case} takes Table 2's values; use --case {CUSTOM} "
+            f"(disturbance_case = {CUSTOM}) to apply {'it' if one else 'them'}")
+    band = bands(start_time)
+    for state, lower, upper in (("x1", band.b1_lower, band.b1_upper),
+                                ("x2", band.b2_lower, band.b2_upper)):
+        start = plant[f"{state}_start"]
+        if not lower < start < upper:
+            raise SettingsError(f"{state}_start = {show(start)} is outside the band of "
+                                f"{state} at t = {show(start_time)} s: ({show(lower)}, "
+                                f"{show(upper)}), Eq. (63)")
+    return given
+
+
+# -- FMU files ------------------------------------------------------------------------------
+
+def models_folder(fmus: str = "python", fmi: int = 2, models: str | Path | None = None,
+                  ) -> Path:
+    """The folder of the FMUs to run: ``models`` if given, else models/ for the pythonfmu
+    family (``fmus="python"``, FMI 2.0) or models/native/<fmi>.0/ for the C family."""
+    if fmus not in FMU_FAMILIES:
+        raise SettingsError(f"fmus = {fmus!r}: choose one of {', '.join(FMU_FAMILIES)}")
+    if fmi not in FMI_VERSIONS:
+        raise SettingsError(f"fmi = {fmi!r}: choose one of {', '.join(map(str, FMI_VERSIONS))}")
+    if fmus == "python" and fmi != 2:
+        raise SettingsError(f"the pythonfmu FMUs are FMI 2.0 only: use --fmus native for "
+                            f"FMI {fmi}.0")
+    if models is not None:
+        return Path(models)
+    return MODELS_DIR if fmus == "python" else MODELS_DIR / "native" / f"{fmi}.0"
+
+
+def check_files(engine: str, folder: Path, fmi: int = 2) -> None:
+    """SettingsError unless ``folder`` holds what ``engine`` runs, each a readable zip archive:
+    both FMUs for the fiac master, FIACLoop.ssp for the SSP engines (nothing for inprocess)."""
+    if engine in FMU_ENGINES and fmi != 2:
+        raise SettingsError(f"the {engine} master runs FMI 2.0 FMUs (fmpy's FMU2Slave): use "
+                            f"--fmi 2, or an SSP engine ({', '.join(SSP_ENGINES)}) for "
+                            f"FMI {fmi}.0")
+    names = ((DEFAULT_PLANT_FMU.name, DEFAULT_CONTROLLER_FMU.name) if engine in FMU_ENGINES
+             else (SSP_NAME,) if engine in SSP_ENGINES else ())
+    for name in names:
+        check_archive(folder / name, "modelDescription.xml" if name.endswith(".fmu")
+                      else "SystemStructure.ssd")
+
+
+def check_archive(path: Path, member: str) -> None:
+    """SettingsError unless ``path`` is a complete zip archive holding ``member``."""
+    if not path.is_file():
+        raise SettingsError(f"{path} does not exist: build the FMUs with `python build_fmu.py`")
+    try:
+        with zipfile.ZipFile(path) as archive:
+            damaged = archive.testzip()
+            found = member in archive.namelist()
+    except (zipfile.BadZipFile, OSError, EOFError) as error:
+        raise SettingsError(f"{path} is not a readable archive ({error}): rebuild it with "
+                            "`python build_fmu.py`") from None
+    if damaged is not None or not found:
+        problem = f"{damaged} is damaged" if damaged is not None else f"no {member}"
+        raise SettingsError(f"{path} is not a valid {path.suffix[1:].upper()} ({problem}): "
+                            "rebuild it with `python build_fmu.py`")
+
+
+# -- optional dependencies ------------------------------------------------------------------
+
+#: The optional extras of pyproject.toml and the modules each brings.
+EXTRAS = {"sweep": ("distributed", "pyarrow"), "libcosim": ("libcosimpy",)}
+
+
+def require_extra(extra: str, what: str, modules: Iterable[str] | None = None) -> None:
+    """SettingsError naming the pip extra when a module ``what`` needs is not installed."""
+    from importlib.util import find_spec
+
+    missing = [module for module in (modules or EXTRAS[extra]) if find_spec(module) is None]
+    if missing:
+        raise SettingsError(f"{what} needs {', '.join(missing)}, which is not installed: "
+                            f"pip install 'fiac[{extra}]' (`make setup` installs every extra)")
