@@ -230,19 +230,25 @@ def command_sweep(args: argparse.Namespace) -> int:
     say(args, f"sweep: {len(spec)} runs of {spec.stop_time:g} s (step {spec.step_size:g} s) "
               f"on {where}")
     counts = {"violation": 0, "error": 0}
-    with tqdm(total=len(spec), desc="sweep", unit="run", file=sys.stderr, disable=args.quiet,
-              leave=False, dynamic_ncols=True) as bar:
+    bars: list[tqdm] = []  # opened with the first finished chunk: errors come before
 
-        def progress(done: list[dict[str, object]]) -> None:
-            for metrics in done:
-                if metrics["status"] in counts:
-                    counts[str(metrics["status"])] += 1
-            bar.set_postfix(counts, refresh=False)
-            bar.update(len(done))
+    def progress(done: list[dict[str, object]]) -> None:
+        if not bars:
+            bars.append(tqdm(total=len(spec), desc="sweep", unit="run", file=sys.stderr,
+                             disable=args.quiet, leave=False, dynamic_ncols=True))
+        for metrics in done:
+            if metrics["status"] in counts:
+                counts[str(metrics["status"])] += 1
+        bars[0].set_postfix(counts, refresh=False)
+        bars[0].update(len(done))
 
+    try:
         result = api.sweep(spec=spec, fmus=args.fmus, fmi=args.fmi, engine=args.engine,
                            models=args.models, scheduler=args.scheduler, workers=args.workers,
                            security=security, chunk_size=args.chunk_size, progress=progress)
+    finally:
+        for bar in bars:
+            bar.close()
     rows, statuses = result.rows, result.counts
     if output is not None:
         result.write(output)

@@ -7,6 +7,7 @@ test starts the command's own local cluster (``--workers 2``). Runs are 2-3 s lo
 
 from __future__ import annotations
 
+import importlib
 import logging
 import math
 from pathlib import Path
@@ -16,11 +17,13 @@ import pyarrow.csv as pacsv
 import pyarrow.parquet as pq
 import pytest
 
-from fiac import sweep
 from fiac.analysis import summary
 from fiac.cli import build_parser, main
 from fiac.core.parameters import BY_NAME
 from fiac.cosim import CoSimulation
+
+#: The module (the attribute fiac.sweep is the API function, see fiac/__init__.py).
+sweep = importlib.import_module("fiac.sweep")
 
 #: Columns that depend on the machine's speed, not on the run.
 TIMING = ("wall_time", "real_time_factor")
@@ -135,23 +138,23 @@ use_rbfnn = [true, false]
 
 [random]
 B = { low = 1.5, high = 2.5 }
-d1_amplitude = [0.0, 1.0]
+k2 = [0.0, 1.0]
 
 [set]
 formulation = "paper"
 k1 = 3
 """)
     args = build_parser().parse_args(["sweep", "--spec", str(spec_file), "--set", "k1=4",
-                                      "--grid", "d1_amplitude=0.1,0.2"])
+                                      "--grid", "k2=0.1,0.2"])
     spec = sweep.spec_from_args(args)
     assert spec.grid == {"disturbance_case": [0, 2, 3], "use_rbfnn": [True, False],
-                         "d1_amplitude": [0.1, 0.2]}
-    assert spec.random == {"B": (1.5, 2.5)}  # d1_amplitude moved to the grid
+                         "k2": [0.1, 0.2]}
+    assert spec.random == {"B": (1.5, 2.5)}  # k2 moved to the grid
     assert spec.fixed == {"formulation": 1, "k1": 4.0}
     assert (spec.samples, spec.seed, spec.stop_time, spec.step_size) == (2, 7, 0.5, 1e-3)
     runs = spec.runs()
     assert len(runs) == len(spec) == 3 * 2 * 2 * 2
-    assert runs[5].values == {"disturbance_case": 0, "use_rbfnn": False, "d1_amplitude": 0.1,
+    assert runs[5].values == {"disturbance_case": 0, "use_rbfnn": False, "k2": 0.1,
                               "B": np.random.default_rng([7, 5]).uniform(1.5, 2.5)}
     assert spec.cell(5) == (0, 1, 0)
     assert len({run.values["B"] for run in runs}) == len(runs)  # drawn per run
@@ -197,6 +200,17 @@ def test_serial_sweep_without_dask(models, tmp_path, capsys) -> None:
     (["--scheduler", "tcp://127.0.0.1:1", "--workers", "2"], "leave it out with --scheduler"),
     (["--spec", "no-such-file.toml"], "cannot read no-such-file.toml"),
     (["--samples", "many"], "argument --samples: invalid int value: 'many'"),
+    # settings the FMUs would ignore or refuse, found in the run that has them, before any run
+    (["--grid", "d1_amplitude=0:1:3"], "run 0 (d1_amplitude = 0): d1_amplitude = 0 is used "
+                                       "only by the custom disturbance"),
+    (["--grid", "disturbance_case=0,1", "--set", "df_amplitude=0.5"],
+     "run 1 (disturbance_case = 1): df_amplitude = 0.5 is used only by the custom disturbance"),
+    (["--random", "x1_start=0:7", "--samples", "40"], "is outside the band of x1 at t = 0 s"),
+    (["--grid", "u_min=0,200"], "run 1 (u_min = 200): u_max = 100 is outside its range"),
+    (["--engine", "libcosim"], "a sweep runs the engines fiac, inprocess, not 'libcosim'"),
+    (["--tls-cert", "no-such.pem", "--tls-ca-file", "ca.pem", "--scheduler", "tls://h:1"],
+     "does not exist"),
+    (["--tls-cert", "c.pem"], "TLS needs the CA certificate"),
 ])
 def test_a_bad_spec_is_one_line_and_exit_1(arguments, expected, capsys) -> None:
     assert main(["sweep", *arguments]) == 1
@@ -227,3 +241,23 @@ def test_integer_grid_values_are_rounded() -> None:
     assert sweep._grid(parameter, "0:3:7", "test") == [0, 1, 2, 3]
     assert sweep._grid(BY_NAME["use_observer"], "false:true:3", "test") == [False, True]
     assert sweep._grid(BY_NAME["formulation"], "paper,corrected", "test") == [1, 2]
+
+
+def test_the_api_sweep_equals_the_command_line(models, tmp_path) -> None:
+    """fiac.sweep (serial) gives the rows the command line writes for the same sweep."""
+    import fiac
+
+    out = tmp_path / "cli.csv"
+    assert main(["sweep", "--workers", "0", "--models", str(models), "--grid", "k2=5,15",
+                 "--case", "2", "--stop-time", "0.5", "--output", str(out), "--quiet"]) == 0
+    result = fiac.sweep(grid={"k2": [5, 15]}, case=2, stop_time=0.5, workers=0,
+                        models=models)
+    assert len(result) == 2 and result.counts == {"ok": 2}
+    assert list(result["k2"]) == [5.0, 15.0]
+    cli_rows = pacsv.read_csv(out).to_pylist()
+    for ours, theirs in zip(result.rows, cli_rows, strict=True):
+        for key, value in ours.items():
+            if key not in TIMING and key != "message":  # the CSV has no NaN, only None
+                assert _same(math.nan if value is None else value,
+                             math.nan if theirs[key] is None else theirs[key]), key
+    assert result.write(tmp_path / "api.parquet").is_file()
