@@ -592,11 +592,11 @@ def dask_client(scheduler: str | None, workers: int | None,
         try:
             client = Client(scheduler, timeout=10, security=security)
         except (OSError, TimeoutError, ValueError, TypeError) as error:
-            hint = (" (a tls:// scheduler needs --tls-ca-file, --tls-cert and --tls-key, or "
-                    "Dask's distributed.comm.tls configuration)" if tls and security is None
-                    else "")
+            reason = (f"{type(error).__name__}: {error}" if not tls or security is not None
+                      else "a tls:// scheduler needs --tls-ca-file, --tls-cert and --tls-key "
+                           "(or Dask's distributed.comm.tls configuration)")
             raise SettingsError(f"cannot reach the Dask scheduler at {scheduler}: "
-                                f"{type(error).__name__}: {error}{hint}") from None
+                                f"{reason}") from None
         with client:
             yield client
         return

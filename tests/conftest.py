@@ -351,3 +351,18 @@ def master_run(fmu_paths: dict[str, Path]) -> Iterable[Callable[..., object]]:
             return cache[key]
 
         yield run
+
+
+def require_module(name: str, install: str) -> object:
+    """The module ``name``, or a skip that names the command installing it; with CI=true a
+    failure instead (CI installs every optional tool the suite uses)."""
+    import importlib
+    import os
+
+    try:
+        return importlib.import_module(name)
+    except ImportError:
+        message = f"{name} is not installed: {install}"
+        if os.environ.get("CI") == "true":
+            pytest.fail(f"{message} (CI=true: optional tools must be installed)")
+        pytest.skip(message)

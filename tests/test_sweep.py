@@ -13,14 +13,19 @@ import math
 from pathlib import Path
 
 import numpy as np
-import pyarrow.csv as pacsv
-import pyarrow.parquet as pq
 import pytest
+from conftest import require_module
 
-from fiac.analysis import summary
-from fiac.cli import build_parser, main
-from fiac.core.parameters import BY_NAME
-from fiac.cosim import CoSimulation
+require_module("distributed", "pip install 'fiac[sweep]'")
+require_module("pyarrow", "pip install 'fiac[sweep]'")
+
+import pyarrow.csv as pacsv  # noqa: E402  (after the check that it is installed)
+import pyarrow.parquet as pq  # noqa: E402
+
+from fiac.analysis import summary  # noqa: E402
+from fiac.cli import build_parser, main  # noqa: E402
+from fiac.core.parameters import BY_NAME  # noqa: E402
+from fiac.cosim import CoSimulation  # noqa: E402
 
 #: The module (the attribute fiac.sweep is the API function, see fiac/__init__.py).
 sweep = importlib.import_module("fiac.sweep")
@@ -261,3 +266,105 @@ def test_the_api_sweep_equals_the_command_line(models, tmp_path) -> None:
                 assert _same(math.nan if value is None else value,
                              math.nan if theirs[key] is None else theirs[key]), key
     assert result.write(tmp_path / "api.parquet").is_file()
+
+
+# -- a cluster over TLS ---------------------------------------------------------------------
+
+def make_certificates(folder: Path) -> dict[str, Path]:
+    """A self-made CA and one certificate it signed (for 127.0.0.1), with their keys, as PEM
+    files: what the scheduler, the worker and the client each present."""
+    import datetime
+
+    require_module("cryptography", "pip install 'fiac[test]' (or: pip install cryptography)")
+    from cryptography import x509
+    from cryptography.hazmat.primitives import hashes, serialization
+    from cryptography.hazmat.primitives.asymmetric import ec
+    from cryptography.x509.oid import NameOID
+
+    now = datetime.datetime.now(datetime.timezone.utc)
+
+    def certificate(subject: str, key: object, issuer: str, signer: object,
+                    ca: bool) -> x509.Certificate:
+        builder = (x509.CertificateBuilder()
+                   .subject_name(x509.Name([x509.NameAttribute(NameOID.COMMON_NAME, subject)]))
+                   .issuer_name(x509.Name([x509.NameAttribute(NameOID.COMMON_NAME, issuer)]))
+                   .public_key(key.public_key()).serial_number(x509.random_serial_number())
+                   .not_valid_before(now - datetime.timedelta(minutes=5))
+                   .not_valid_after(now + datetime.timedelta(days=1))
+                   .add_extension(x509.BasicConstraints(ca=ca, path_length=None), critical=True))
+        if not ca:
+            import ipaddress
+
+            builder = builder.add_extension(x509.SubjectAlternativeName(
+                [x509.IPAddress(ipaddress.ip_address("127.0.0.1"))]), critical=False)
+        return builder.sign(signer, hashes.SHA256())
+
+    ca_key, key = ec.generate_private_key(ec.SECP256R1()), ec.generate_private_key(ec.SECP256R1())
+    files = {"ca": folder / "ca.pem", "cert": folder / "cert.pem", "key": folder / "key.pem"}
+    encoding = serialization.Encoding.PEM
+    files["ca"].write_bytes(certificate("fiac test CA", ca_key, "fiac test CA", ca_key, True)
+                            .public_bytes(encoding))
+    files["cert"].write_bytes(certificate("127.0.0.1", key, "fiac test CA", ca_key, False)
+                              .public_bytes(encoding))
+    files["key"].write_bytes(key.private_bytes(encoding, serialization.PrivateFormat.PKCS8,
+                                               serialization.NoEncryption()))
+    return files
+
+
+@pytest.fixture(scope="module")
+def tls_scheduler(tmp_path_factory) -> tuple[str, dict[str, Path]]:
+    """A scheduler and one worker process on 127.0.0.1 that speak TLS only, with certificates
+    of a CA made for the test: (address, certificate files)."""
+    from distributed import LocalCluster, Security
+
+    files = make_certificates(tmp_path_factory.mktemp("tls"))
+    pem = {"tls_ca_file": str(files["ca"])}
+    for role in ("scheduler", "worker", "client"):
+        pem[f"tls_{role}_cert"], pem[f"tls_{role}_key"] = str(files["cert"]), str(files["key"])
+    security = Security(**pem, require_encryption=True)
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, protocol="tls://",
+                      host="127.0.0.1", security=security, dashboard_address=":0",
+                      silence_logs=logging.ERROR) as cluster:
+        assert cluster.scheduler_address.startswith("tls://127.0.0.1:")
+        yield cluster.scheduler_address, files
+
+
+def test_a_sweep_on_a_tls_scheduler(tls_scheduler, models, tmp_path, capsys) -> None:
+    address, files = tls_scheduler
+    certificates = ["--tls-ca-file", str(files["ca"]), "--tls-cert", str(files["cert"]),
+                    "--tls-key", str(files["key"])]
+    out = tmp_path / "tls.csv"
+    arguments = ["sweep", "--models", str(models), "--grid", "k2=5,15", "--case", "2",
+                 "--stop-time", "0.5", "--quiet"]
+    assert main([*arguments, "--scheduler", address, *certificates, "--output", str(out)]) == 0
+    rows = pacsv.read_csv(out).to_pylist()
+    assert [row["status"] for row in rows] == ["ok", "ok"]
+    serial = sweep.execute(sweep.spec_from_args(build_parser().parse_args(arguments)),
+                           models=models, workers=0).rows
+    for remote, here in zip(rows, serial, strict=True):
+        assert remote["margin_x1"] == here["margin_x1"] and remote["k2"] == here["k2"]
+
+
+@pytest.mark.parametrize("certificates", ["none", "plain tcp", "other CA"])
+def test_a_tls_scheduler_refuses_clients_without_its_certificates(
+        certificates, tls_scheduler, tmp_path, capsys) -> None:
+    address, files = tls_scheduler
+    arguments = ["sweep", "--workers", "0" if certificates == "none" else "1", "--grid",
+                 "k2=5,15", "--stop-time", "0.5", "--engine", "inprocess"]
+    if certificates == "none":
+        arguments = [*arguments[:1], *arguments[3:], "--scheduler", address]
+        expected = "tls:// scheduler needs --tls-ca-file, --tls-cert and --tls-key"
+    elif certificates == "plain tcp":
+        arguments = [*arguments[:1], *arguments[3:],
+                     "--scheduler", address.replace("tls://", "tcp://"),
+                     "--tls-ca-file", str(files["ca"]), "--tls-cert", str(files["cert"])]
+        expected = "is not tls://"
+    else:
+        other = make_certificates(tmp_path)
+        arguments = [*arguments[:1], *arguments[3:], "--scheduler", address,
+                     "--tls-ca-file", str(other["ca"]), "--tls-cert", str(other["cert"]),
+                     "--tls-key", str(other["key"])]
+        expected = f"cannot reach the Dask scheduler at {address}"
+    assert main(arguments) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and expected in err, err
