@@ -1,0 +1,209 @@
+"""The Python API (fiac.simulate, cases, compare): its results equal the in-process reference,
+its checks come before any FMU, the README's example and the notebook run as written."""
+
+from __future__ import annotations
+
+import doctest
+import re
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import ROOT, require_module
+
+import fiac
+from fiac import api
+from fiac.analysis import summary
+from fiac.core.disturbances import TABLE_2
+from fiac.simulate import COLUMNS, simulate_sampled
+from fiac.validation import SettingsError
+
+
+@pytest.fixture
+def default_models(fmu_paths: dict[str, Path], monkeypatch) -> Path:
+    """The session's FMUs as the default models/ folder (a fresh clone has none at test
+    time: CI runs make test before make run)."""
+    folder = fmu_paths["plant"].parent
+    monkeypatch.setattr("fiac.validation.MODELS_DIR", folder)
+    return folder
+
+
+def test_simulate_returns_every_signal_and_equals_the_in_process_loop(default_models):
+    result = fiac.simulate(case=2, formulation="corrected", parameters={"k2": 12},
+                           stop_time=2, step_size=1e-3)
+    assert isinstance(result, fiac.Result) and result.ok and result.status == "ok"
+    assert result.names == ("time", *COLUMNS) and len(result) == 2001
+    assert result.parameters == {"k2": 12.0, "disturbance_case": 2, "formulation": 2}
+    assert result.title == "case 2, corrected"
+    # The FMUs run the core's code in the same order: the co-simulation is the in-process
+    # sampled loop to the last bit.
+    reference = simulate_sampled({"disturbance_case": 2}, {"k2": 12.0, "formulation": 2},
+                                 stop_time=2, step_size=1e-3)
+    for name in result.names:
+        np.testing.assert_array_equal(result[name], reference.data[name], err_msg=name)
+    expected = summary(reference)
+    for key in ("margin_x1", "margin_x2", "final_error", "max_abs_u", "theta_hat_norm"):
+        assert result.summary[key] == expected[key], key
+
+
+def test_output_interval_keeps_every_nth_row_and_the_full_summary(default_models):
+    full = fiac.simulate(case=3, stop_time=1, engine="inprocess")
+    sparse = fiac.simulate(case=3, stop_time=1, engine="inprocess", output_interval=0.02)
+    assert len(sparse) == 51
+    np.testing.assert_array_equal(sparse.data, full.data[::20])
+    assert sparse.summary["max_abs_u"] == full.summary["max_abs_u"]  # from every step
+
+
+def test_a_run_that_leaves_its_band_is_a_result_not_an_exception(default_models):
+    """The paper's formulation leaves band 2 in case 3 after about 4.2 s (the spec's
+    independent implementation: 4.35 s; 4.5 s in continuous time). The result keeps the rows
+    up to the last communication point before the failed step."""
+    result = fiac.simulate(case=3, formulation="paper", stop_time=6, output_interval=0.1)
+    assert result.status == "violation" and not result.ok
+    assert 4.2 < result.violation_time < 4.5
+    assert "has left its band" in result.message
+    assert result.violation_time - 1e-3 - 1e-9 <= result["time"][-1] <= result.violation_time
+
+
+def test_cases_and_compare(default_models):
+    runs = fiac.cases(stop_time=0.5, output_interval=0.1)
+    assert list(runs) == ["case 1", "case 2", "case 3"]
+    assert [r.parameters["disturbance_case"] for r in runs.values()] == [1, 2, 3]
+    # The cases differ only in their disturbance (Table 2): the start is the same, x2 differs
+    # once the matched disturbance d2 = A2 sin(0.2 t) has acted.
+    assert len({float(r["x1"][0]) for r in runs.values()}) == 1
+    assert len({float(r["x2"][-1]) for r in runs.values()}) == 3
+    assert sorted(TABLE_2) == [1, 2, 3]
+    compared = fiac.compare(case=1, stop_time=0.5, engine="inprocess")
+    assert list(compared) == list(api.COMPARISONS)
+    assert compared["without BIAS-RBFNN"].summary["theta_hat_norm"] == 0.0
+    assert compared["FIAC (corrected)"].summary["theta_hat_norm"] > 0.0
+    with pytest.raises(SettingsError, match="cases sets disturbance_case itself"):
+        fiac.cases(parameters={"disturbance_case": 2})
+    with pytest.raises(SettingsError, match="compare sets formulation itself"):
+        fiac.compare(parameters={"formulation": "paper"})
+
+
+@pytest.mark.parametrize(("arguments", "text"), [
+    ({"parameters": {"k0": -1}}, r"k0 = -1 is outside its range \[0, 1e\+06\]"),
+    ({"parameters": {"k0": float("nan")}}, "k0 = nan is outside its range"),
+    ({"parameters": {"k0": "abc"}}, "k0 = 'abc' is not a Real"),
+    ({"parameters": {"use_rbfnn": 2}}, "use_rbfnn = 2 is not a Boolean"),
+    ({"parameters": {"B": 0.5}}, r"B = 0.5 is outside its range \[1, 100\]"),
+    ({"parameters": {"x1_start": 7}}, r"outside the band of x1 at t = 0 s: \(-2, 6\)"),
+    ({"case": 1, "parameters": {"d2_frequency": 1.0}},
+     "d2_frequency = 1 is used only by the custom disturbance"),
+    ({"case": 2, "parameters": {"disturbance_case": 3}}, "disturbance_case is given twice"),
+    ({"parameters": {"K0": 1}}, "unknown parameter 'K0'; did you mean k0?"),
+    ({"formulation": "papr"}, "formulation = 'papr' is not a Integer"),
+    ({"stop_time": 0.0105, "step_size": 0.01}, "not a whole number of steps"),
+    ({"output_interval": -1}, "the output interval must be a positive number"),
+    ({"fmus": "c"}, "fmus = 'c': choose one of python, native"),
+    ({"engine": "nope"}, "unknown engine 'nope'"),
+])
+def test_bad_settings_raise_before_any_fmu_is_loaded(arguments, text, monkeypatch):
+    def no_engine(*args: object, **kwargs: object) -> None:
+        raise AssertionError("an engine was created for settings that cannot run")
+
+    monkeypatch.setattr("fiac.api.engine", no_engine)
+    with pytest.raises(SettingsError, match=text):
+        fiac.simulate(**arguments)
+
+
+def test_a_missing_extra_names_the_pip_command(monkeypatch):
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda name, *a: None if name == "libcosimpy" else real(name, *a))
+    with pytest.raises(SettingsError, match=r"pip install 'fiac\[libcosim\]'"):
+        fiac.simulate(engine="libcosim")
+
+
+def test_the_package_keeps_the_api_names_and_the_core_light():
+    """fiac.simulate and fiac.sweep stay the API functions when the modules of the same
+    names are imported; import fiac.core pulls neither numpy nor the API."""
+    import fiac.simulate
+    import fiac.sweep
+    from fiac.simulate import simulate_sampled as sampled
+
+    assert fiac.simulate is api.simulate and fiac.sweep is api.sweep
+    assert callable(sampled)
+    code = ("import sys, fiac.core.controller; "
+            "print(sorted(m for m in ('numpy', 'fiac.api', 'fmpy') if m in sys.modules))")
+    found = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                           check=True, cwd=ROOT).stdout.strip()
+    assert found == "[]"
+
+
+def test_the_fmus_carry_no_api(fmu_paths: dict[str, Path]):
+    """What an FMU imports from fiac is the standard-library core: no package __init__ with
+    the API (which would import numpy into the host)."""
+    for path in fmu_paths.values():
+        with zipfile.ZipFile(path) as archive:
+            shipped = [name for name in archive.namelist()
+                       if name.startswith("resources/") and name.endswith(".py")
+                       and "pythonfmu/" not in name]
+            assert shipped
+            for name in shipped:
+                text = archive.read(name).decode()
+                assert not re.search(r"^\s*(from|import) (numpy|fiac\.api|fiac import api)",
+                                     text, re.MULTILINE), name
+                assert "__getattr__" not in text or "core" in name, name
+
+
+def test_the_api_docstring_example(default_models):
+    failures, tried = doctest.testmod(api, verbose=False, report=True)
+    assert tried >= 3 and failures == 0
+
+
+def readme_example() -> str:
+    """The Python block of the README's section on the API."""
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    section = re.search(r"^## Python API\n(.*?)^## ", text, re.DOTALL | re.MULTILINE)
+    assert section, "the README has no section '## Python API'"
+    block = re.search(r"```python\n(.*?)```", section.group(1), re.DOTALL)
+    assert block, "the README's API section has no python block"
+    return block.group(1)
+
+
+def test_the_readme_example_runs_as_written(default_models, capsys):
+    namespace: dict[str, object] = {}
+    exec(compile(readme_example(), "README.md", "exec"), namespace)
+    result = namespace["r"]
+    assert isinstance(result, fiac.Result) and result.ok
+    # The paper's claim: x1 stays in its band and tracks x_d (README table: 0.0047 in case 2).
+    e1 = namespace["e1"]
+    assert result.summary["margin_x1"] > 0 and np.max(np.abs(e1[result["time"] >= 5])) < 0.01
+    assert capsys.readouterr().out.strip()
+
+
+def test_the_notebook_runs(default_models, tmp_path: Path):
+    """examples/cases.ipynb, as committed (no outputs), executed in a fresh kernel."""
+    require_module("nbclient", "pip install 'fiac[test]' (nbclient, nbformat, ipykernel)")
+    require_module("ipykernel", "pip install 'fiac[test]' (nbclient, nbformat, ipykernel)")
+    import nbformat
+    from nbclient import NotebookClient
+
+    notebook = nbformat.read(ROOT / "examples" / "cases.ipynb", as_version=4)
+    for cell in notebook.cells:
+        if cell.cell_type == "code":
+            assert not cell.outputs and cell.execution_count is None, "commit it without outputs"
+    # The kernel takes the session's FMUs as models/ (the folder a user's clone has).
+    notebook.cells.insert(0, nbformat.v4.new_code_cell(
+        f"import fiac.validation, pathlib\n"
+        f"fiac.validation.MODELS_DIR = pathlib.Path({str(default_models)!r})"))
+    NotebookClient(notebook, timeout=600, kernel_name="python3",
+                   resources={"metadata": {"path": str(tmp_path)}}).execute()
+    printed = "".join(output.get("text", "") for cell in notebook.cells
+                      for output in cell.get("outputs", []))
+    for case in ("case 1: ok", "case 2: ok", "case 3: ok"):
+        assert case in printed
+    for name in ("x1_cases.png", "x2_cases.png", "adaptive_parameters.png"):
+        assert (tmp_path / "results" / "notebook" / name).stat().st_size > 10_000
+    images = [output for cell in notebook.cells for output in cell.get("outputs", [])
+              if "image/png" in output.get("data", {})]
+    assert len(images) == 3
