@@ -102,6 +102,7 @@ def test_cases_and_compare(default_models):
     ({"stop_time": 0.0105, "step_size": 0.01}, "not a whole number of steps"),
     ({"output_interval": -1}, "the output interval must be a positive number"),
     ({"fmus": "c"}, "fmus = 'c': choose one of python, native"),
+    ({"fmus": "native", "fmi": 3}, "the fiac master runs FMI 2.0 FMUs"),
     ({"engine": "nope"}, "unknown engine 'nope'"),
 ])
 def test_bad_settings_raise_before_any_fmu_is_loaded(arguments, text, monkeypatch):
@@ -111,6 +112,22 @@ def test_bad_settings_raise_before_any_fmu_is_loaded(arguments, text, monkeypatc
     monkeypatch.setattr("fiac.api.engine", no_engine)
     with pytest.raises(SettingsError, match=text):
         fiac.simulate(**arguments)
+
+
+def test_the_native_fmus_run_the_same_loop(fmu_paths: dict[str, Path], monkeypatch):
+    """fmus="native" runs models/native/2.0/ (built beside the pythonfmu FMUs when a C
+    compiler is there): the same core in C, equal to the pythonfmu loop to 1e-12."""
+    folder = fmu_paths["plant"].parent
+    if not (folder / "native" / "2.0" / "FIACPlant.fmu").is_file():
+        pytest.skip("build_fmu.py built no native FMUs here (they need a C compiler: "
+                    "apt-get install gcc)")
+    monkeypatch.setattr("fiac.validation.MODELS_DIR", folder)
+    python = fiac.simulate(case=3, stop_time=2, fmus="python")
+    native = fiac.simulate(case=3, stop_time=2, fmus="native")
+    assert native.ok and len(native) == len(python)
+    for name in python.names:
+        np.testing.assert_allclose(native[name], python[name], rtol=1e-12, atol=1e-12,
+                                   err_msg=name)
 
 
 def test_a_missing_extra_names_the_pip_command(monkeypatch):
