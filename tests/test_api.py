@@ -219,8 +219,9 @@ def test_the_notebook_runs(default_models, tmp_path: Path):
                       for output in cell.get("outputs", []))
     for case in ("case 1: ok", "case 2: ok", "case 3: ok"):
         assert case in printed
-    for name in ("x1_cases.png", "x2_cases.png", "adaptive_parameters.png"):
+    for name in ("x1_cases.png", "x2_cases.png", "adaptive_parameters.png",
+                 "tracking_error.png"):
         assert (tmp_path / "results" / "notebook" / name).stat().st_size > 10_000
     images = [output for cell in notebook.cells for output in cell.get("outputs", [])
               if "image/png" in output.get("data", {})]
-    assert len(images) == 3
+    assert len(images) == 4
