@@ -225,3 +225,12 @@ def test_the_notebook_runs(default_models, tmp_path: Path):
     images = [output for cell in notebook.cells for output in cell.get("outputs", [])
               if "image/png" in output.get("data", {})]
     assert len(images) == 4
+
+
+def test_an_optional_tool_skips_with_its_install_command_but_fails_under_ci(monkeypatch):
+    monkeypatch.setenv("CI", "false")
+    with pytest.raises(pytest.skip.Exception, match="pip install no-such-tool"):
+        require_module("no_such_tool_of_fiac", "pip install no-such-tool")
+    monkeypatch.setenv("CI", "true")
+    with pytest.raises(pytest.fail.Exception, match="CI=true"):
+        require_module("no_such_tool_of_fiac", "pip install no-such-tool")

@@ -248,6 +248,22 @@ def test_integer_grid_values_are_rounded() -> None:
     assert sweep._grid(BY_NAME["formulation"], "paper,corrected", "test") == [1, 2]
 
 
+@pytest.mark.parametrize(("missing", "arguments"), [
+    ("distributed", ["--grid", "k2=5,15"]),
+    ("pyarrow", ["--workers", "0", "--grid", "k2=5,15", "--output", "x.parquet"]),
+])
+def test_a_missing_extra_names_its_pip_command(missing, arguments, monkeypatch, capsys) -> None:
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda name, *a: None if name == missing else real(name, *a))
+    assert main(["sweep", "--engine", "inprocess", "--stop-time", "0.5", *arguments]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"needs {missing}" in err
+    assert "pip install 'fiac[sweep]'" in err
+
+
 def test_the_api_sweep_equals_the_command_line(models, tmp_path) -> None:
     """fiac.sweep (serial) gives the rows the command line writes for the same sweep."""
     import fiac
