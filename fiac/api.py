@@ -167,7 +167,8 @@ def _settings(parameters: Mapping[str, object] | None, **named: object) -> dict[
 
 
 class Runner:
-    """An engine opened once for several runs (it keeps its FMU instances between runs).
+    """An engine opened once for several runs (it keeps its FMU instances between runs, as
+    :func:`cases` and :func:`compare` do): ``with fiac.Runner() as runner: runner.run({...})``.
 
     The files are checked when it opens; use it as a context manager (or call :meth:`close`).
     """
@@ -198,15 +199,19 @@ class Runner:
         if close is not None:
             close()
 
-    def run(self, parameters: Mapping[str, Value], stop_time: float, step_size: float,
-            stride: int = 1, progress: Progress | None = None) -> Result:
-        """One run of checked ``parameters`` (see :func:`check_parameters`)."""
+    def run(self, parameters: Mapping[str, object] | None = None, stop_time: float = 20.0,
+            step_size: float = 1e-3, output_interval: float | None = None,
+            progress: Progress | None = None) -> Result:
+        """One run on this engine; ``parameters`` are checked first (SettingsError), the
+        other arguments are those of :func:`simulate`."""
         if self._engine is None:
             raise SettingsError("this Runner is closed")
-        raw: SimulationResult = self._engine(parameters, stop_time=stop_time,
-                                             step_size=step_size, progress=progress)
+        given = check_parameters(parameters)
+        stride = check_times(stop_time, step_size, output_interval)
+        raw: SimulationResult = self._engine(given, stop_time=stop_time, step_size=step_size,
+                                             progress=progress)
         return Result(decimated(raw.data, stride), summarise(raw), raw.status, raw.message,
-                      raw.violation_time, raw.wall_time, dict(parameters), list(raw.messages))
+                      raw.violation_time, raw.wall_time, given, list(raw.messages))
 
 
 def simulate(case: int | None = None, formulation: str | int | None = None,
@@ -224,24 +229,25 @@ def simulate(case: int | None = None, formulation: str | int | None = None,
     for a value outside its declaration, custom amplitudes with a case of Table 2, an initial
     state outside its band, or FMU files that are missing or damaged.
     """
-    given = check_parameters(_settings(parameters, disturbance_case=case,
-                                       formulation=formulation))
-    stride = check_times(stop_time, step_size, output_interval)
+    settings = _settings(parameters, disturbance_case=case, formulation=formulation)
+    check_parameters(settings)
+    check_times(stop_time, step_size, output_interval)
     with Runner(engine, fmus, fmi, models) as runner:
-        return runner.run(given, stop_time, step_size, stride, progress)
+        return runner.run(settings, stop_time, step_size, output_interval, progress)
 
 
 def _runs(settings: Mapping[str, Mapping[str, object]], stop_time: float, step_size: float,
           fmus: str, engine: str, output_interval: float | None, fmi: int,
           models: str | Path | None, progress: LabelledProgress | None) -> dict[str, Result]:
     """Labelled runs on one engine, every setting checked before the first starts."""
-    checked = {label: check_parameters(values) for label, values in settings.items()}
-    stride = check_times(stop_time, step_size, output_interval)
+    for values in settings.values():
+        check_parameters(values)
+    check_times(stop_time, step_size, output_interval)
     results: dict[str, Result] = {}
     with Runner(engine, fmus, fmi, models) as runner:
-        for label, values in checked.items():
+        for label, values in settings.items():
             report = None if progress is None else _labelled(progress, label)
-            results[label] = runner.run(values, stop_time, step_size, stride, report)
+            results[label] = runner.run(values, stop_time, step_size, output_interval, report)
     return results
 
 

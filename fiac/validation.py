@@ -74,10 +74,14 @@ def check_value(name: str, value: object) -> Value:
         return declared.check(value)
     except ParameterError:
         pass
+    if declared.choices:
+        raise SettingsError(f"{name} = {show(value)} is not one of "
+                            f"{declared.range_text()}") from None
     kind_ok = (isinstance(value, bool) if declared.kind == "Boolean"
                else isinstance(value, (int, float)) and not isinstance(value, bool))
     if not kind_ok or (declared.kind == "Integer" and not float(value).is_integer()):
-        raise SettingsError(f"{name} = {show(value)} is not a {declared.kind} "
+        article = "an" if declared.kind[0] in "AEIOU" else "a"
+        raise SettingsError(f"{name} = {show(value)} is not {article} {declared.kind} "
                             f"(expected one in {declared.range_text()})") from None
     raise SettingsError(f"{name} = {show(value)} is outside its range "
                         f"{declared.range_text()}") from None
