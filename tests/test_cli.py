@@ -288,3 +288,23 @@ def test_usage_errors_exit_1_with_one_line():
                             capture_output=True, text=True, timeout=60)
     assert result.returncode == 1
     assert "unrecognized arguments: --bogus" in one_error_line(result.stderr)
+
+
+def test_the_readme_error_examples_are_what_fiac_prints(models: str, capsys):
+    """The README's block of settings errors: each `$ fiac ...` line, run, prints the line
+    that follows it."""
+    import re
+    import shlex
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
+    block = re.search(r"Settings are checked against their declarations.*?```text\n(.*?)```",
+                      readme, re.DOTALL)
+    assert block
+    lines = block.group(1).splitlines()
+    commands = [(line, lines[i + 1]) for i, line in enumerate(lines) if line.startswith("$ ")]
+    assert len(commands) >= 4
+    for command, expected in commands:
+        argv = shlex.split(command[2:])
+        assert argv[0] == "fiac"
+        assert main([*argv[1:], "--models", models]) == 1
+        assert one_error_line(capsys.readouterr().err) == expected, command
