@@ -308,3 +308,25 @@ def test_the_readme_error_examples_are_what_fiac_prints(models: str, capsys):
         assert argv[0] == "fiac"
         assert main([*argv[1:], "--models", models]) == 1
         assert one_error_line(capsys.readouterr().err) == expected, command
+
+
+def test_without_the_extras_the_master_runs_and_sweep_names_its_extra(models: str):
+    """What `pip install fiac` (no extras) gives: simulate and cases work; sweep and the
+    libcosim engine say which extra they need."""
+    blocked = ("dask", "distributed", "pyarrow", "libcosimpy")
+    code = ("import sys\n"
+            f"for name in {blocked!r}: sys.modules[name] = None  # as if not installed\n"
+            "from fiac.cli import main\n"
+            "sys.exit(main(sys.argv[1:]))\n")
+
+    def fiac(*argv: str) -> subprocess.CompletedProcess:
+        return subprocess.run([sys.executable, "-c", code, *argv, "--models", models],
+                              capture_output=True, text=True, timeout=120)
+
+    run = fiac("simulate", "--stop-time", "0.2", "--quiet")
+    assert run.returncode == 0, run.stderr
+    run = fiac("sweep", "--grid", "k2=5,15", "--stop-time", "0.2")
+    assert run.returncode == 1
+    assert "needs distributed" in run.stderr and "pip install 'fiac[sweep]'" in run.stderr
+    run = fiac("simulate", "--engine", "libcosim", "--stop-time", "0.2")
+    assert run.returncode == 1 and "pip install 'fiac[libcosim]'" in run.stderr
