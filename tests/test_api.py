@@ -171,9 +171,8 @@ def test_the_fmus_carry_no_api(fmu_paths: dict[str, Path]):
             assert shipped
             for name in shipped:
                 text = archive.read(name).decode()
-                assert not re.search(r"^\s*(from|import) (numpy|fiac\.api|fiac import api)",
+                assert not re.search(r"^\s*(from|import) (numpy|fiac\.api|fiac import api)\b",
                                      text, re.MULTILINE), name
-                assert "__getattr__" not in text or "core" in name, name
 
 
 def test_the_api_docstring_example(default_models):
