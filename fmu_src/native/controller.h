@@ -1,0 +1,71 @@
+/* The FIAC controller, (12)-(33), in the two formulations (fiac/core/controller.py).
+ *
+ * PAPER (1) implements the paper's equations exactly; CORRECTED (2, the default) makes stage 2
+ * track the clipped and filtered virtual control x2f in the transformed coordinates,
+ * z2 = T2(x2) - T2(x2f), with the cross term -mu1 s1 q / mu2.
+ *
+ * A sampled component: controller_initialize at t0 from the measurement, then controller_step
+ * over [t, t + h] given the measurement at t + h. The states (s0, the observer state, r,
+ * epsv_hat, vartheta_hat, x2f and the 81 weights theta_hat) are integrated by explicit Euler on
+ * n substeps of h/n <= controller_step_max, each with the rates of an evaluation at its start
+ * (the measurement interpolated linearly between t and t + h); u(t + h) is then evaluated from
+ * the new states and the new measurement. After a call the fields named like the controller's
+ * outputs (u, x_d, s1, x2c, ...) hold their values at the current time; a call that fails
+ * leaves the controller as it was. No allocation, no global state: one struct per instance. */
+#ifndef FIAC_CONTROLLER_H
+#define FIAC_CONTROLLER_H
+
+#include "errors.h"
+#include "parameters.h"
+#include "rbfnn.h"
+
+#define PAPER 1
+#define CORRECTED 2
+
+/* The scalar states, in the order of rates[] and of controller_get_state after the first 3. */
+#define SCALAR_STATES 6
+/* time, x1_held, x2_held, the scalar states, the 81 weights. */
+#define CONTROLLER_STATE_SIZE (3 + SCALAR_STATES + RBFNN_NODES)
+
+typedef struct {
+    ControllerParameters parameters;
+    BiasRBFNN network;
+    double time, x1_held, x2_held;
+    double s0, observer_state, r, epsv_hat, vartheta_hat, x2f; /* scalar states */
+    double theta_hat[RBFNN_NODES];                             /* weights (33) */
+    double rates[SCALAR_STATES];        /* rates of the last evaluation */
+    double activations[RBFNN_NODES];    /* Phi of the last evaluation (8), (9) */
+    double theta_drive;                 /* z of the last evaluation */
+    double u, u_c, x_d, b1_lower, b1_upper, b2_lower, b2_upper; /* outputs */
+    double s1, s2, x2c, d1_hat, theta_hat_norm;
+    int initialized;
+} FIACController;
+
+/* A controller for the parameter values (checked as resolve does), not yet initialised. */
+FiacStatus controller_create(FIACController *controller, const ControllerParameters *values,
+                             FiacError *error);
+
+/* Change parameters during a run to candidate (checked as retuned does); applies from the next
+ * evaluation. The controller is unchanged on error. */
+FiacStatus controller_retune(FIACController *controller, const ControllerParameters *candidate,
+                             FiacError *error);
+
+/* Set the initial states at t0 from the measurement (x1, x2) and evaluate u(t0). */
+FiacStatus controller_initialize(FIACController *controller, double t0, double x1, double x2,
+                                 FiacError *error);
+
+/* Integrate the states over [t, t + h] and evaluate u(t + h); (x1, x2) is the measurement at
+ * t + h. NonFiniteInput, ConstraintViolation or a failure leave the controller unchanged. */
+FiacStatus controller_step(FIACController *controller, double t, double h, double x1,
+                           double x2, FiacError *error);
+
+/* The complete state: time, held measurement, scalar states, then the 81 weights. */
+void controller_get_state(const FIACController *controller,
+                          double state[CONTROLLER_STATE_SIZE]);
+
+/* Restore a state of controller_get_state (with the parameters in force then); the rates and
+ * outputs are re-evaluated from it, which reproduces them bit for bit. */
+FiacStatus controller_set_state(FIACController *controller,
+                                const double state[CONTROLLER_STATE_SIZE], FiacError *error);
+
+#endif
