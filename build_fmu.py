@@ -24,6 +24,8 @@ from pathlib import Path
 from xml.etree import ElementTree as ET
 
 from fiac.core.parameters import for_fmu, signals
+from fmu_src.native.build_native import NativeBuildError
+from fmu_src.native.build_native import build as build_native
 
 ROOT = Path(__file__).resolve().parent
 PACKAGE_DIR = ROOT / "fiac" / "core"
@@ -276,6 +278,7 @@ def build(output_dir: str | Path = "models") -> list[Path]:
             built.append(result)
     fmus = dict(zip(SCRIPTS, built, strict=True))
     built.append(write_ssp(fmus["plant"], fmus["controller"], output_dir / SSP_NAME))
+    built += build_native(output_dir)  # models/native/2.0: the native FMUs and their SSP
     return built
 
 
@@ -287,7 +290,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         paths = build(argv[0] if argv else "models")
-    except BuildError as error:
+    except (BuildError, NativeBuildError) as error:
         print(f"build_fmu: {error}", file=sys.stderr)
         return 1
     for path in paths:

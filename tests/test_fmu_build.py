@@ -191,7 +191,7 @@ def test_base_units() -> None:
 
 
 #: What build_fmu.build writes.
-BUILT = ["FIACController.fmu", "FIACLoop.ssp", "FIACPlant.fmu"]
+BUILT = ["FIACController.fmu", "FIACLoop.ssp", "FIACPlant.fmu", "native"]
 
 
 def test_build_is_idempotent(tmp_path: Path) -> None:

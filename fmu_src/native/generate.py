@@ -168,8 +168,9 @@ def _cross_check(fmu: str, lower: str, upper: str) -> list[str]:
 
 
 def _parameters_header() -> str:
-    lines = [f"/* {GENERATED}", " * The parameters of each FMU as a struct (Real: double, Integer and "
-             "Boolean: int), their", " * defaults and checks. */", "#ifndef FIAC_PARAMETERS_H",
+    lines = [f"/* {GENERATED}",
+             " * The parameters of each FMU as a struct (Real: double, Integer and Boolean: int),",
+             " * their defaults and checks. */", "#ifndef FIAC_PARAMETERS_H",
              "#define FIAC_PARAMETERS_H", "", '#include "errors.h"', "",
              f"#define FIAC_VERSION {c_string(__version__)}", ""]
     for fmu, (_, prefix, struct, _) in MODELS.items():

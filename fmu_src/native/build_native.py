@@ -1,0 +1,189 @@
+"""Build the native FMI 2.0 co-simulation FMUs ``native/2.0/FIACController.fmu`` and
+``native/2.0/FIACPlant.fmu`` and their SSP package ``native/2.0/FIACLoop.ssp`` under a models
+folder (``build_fmu.py`` calls :func:`build`).
+
+Each FMU carries the C core of this folder, the co-simulation layer, the FMI 2.0 layer and the
+files :mod:`generate` writes from :mod:`fiac.core.parameters`, all in ``sources/`` (listed as
+SourceFiles in the modelDescription, with the FMI 2.0 headers fmpy ships, so that a host can
+compile them itself), and ``binaries/linux64/<model>.so`` compiled here with gcc:
+C99, ``-Wall -Wextra -Wpedantic -Werror``, no FP contraction (``-ffp-contract=off``) and no
+``-ffast-math``, so that the results equal the Python core's bit for bit. The modelDescription
+has the pythonfmu FMUs' variables, units, ModelStructure and DefaultExperiment
+(:func:`build_fmu.complete_model_description` adds them to the variable table here) with a GUID
+of its own and ``needsExecutionTool="false"``.
+"""
+
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+import tempfile
+import zipfile
+from pathlib import Path
+from xml.etree import ElementTree as ET
+
+import fmpy
+
+from fmu_src.native import generate
+
+HERE = Path(__file__).resolve().parent
+
+#: The hand-written C files every native FMU carries (the core, then the layers).
+CORE_FILES = ("errors", "pymath", "bounds", "transformation", "observer", "rbfnn",
+              "dynamic_signal", "disturbances", "plant", "controller")
+LAYER_HEADERS = ("model.h", "cosimulation.h")
+LAYER_SOURCES = ("cosimulation.c", "fmi2_cs.c")
+#: The FMI 2.0 headers (from fmpy's c-code folder).
+FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
+
+#: gcc's flags: the language and warnings of the house, and IEEE arithmetic as written.
+CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-O2", "-ffp-contract=off",
+          "-fno-fast-math", "-fPIC", "-fvisibility=hidden")
+
+#: Where the FMUs go inside the models folder.
+NATIVE_DIR = Path("native") / "2.0"
+
+#: The CoSimulation capabilities of the native FMUs.
+COSIMULATION = {"needsExecutionTool": "false", "canHandleVariableCommunicationStepSize": "true",
+                "canInterpolateInputs": "false", "maxOutputDerivativeOrder": "0",
+                "canRunAsynchronuously": "false", "canBeInstantiatedOnlyOncePerProcess": "false",
+                "canNotUseMemoryManagementFunctions": "true", "canGetAndSetFMUstate": "true",
+                "canSerializeFMUstate": "true", "providesDirectionalDerivative": "false"}
+
+
+class NativeBuildError(RuntimeError):
+    """The native FMUs cannot be built (no C compiler, a compiler error)."""
+
+
+def fmi_headers() -> Path:
+    """fmpy's folder of FMI headers."""
+    return Path(fmpy.__file__).resolve().parent / "c-code"
+
+
+def log_categories() -> list[tuple[str, str]]:
+    """(name, description) of the log categories, read from cosimulation.c (their one place)."""
+    text = (HERE / "cosimulation.c").read_text(encoding="utf-8")
+
+    names = re.findall(r'"(\w+)"', re.search(
+        r"FIAC_CATEGORY_NAMES\[FIAC_CATEGORY_COUNT\] = \{(.*?)\};", text, re.S).group(1))
+    descriptions = re.findall(r'"([^"]*)"', re.search(
+        r"FIAC_CATEGORY_DESCRIPTIONS\[FIAC_CATEGORY_COUNT\] = \{(.*?)\};", text, re.S).group(1))
+    if len(names) != len(descriptions):
+        raise NativeBuildError("cosimulation.c: the log category names and descriptions differ "
+                               "in number")
+    return list(zip(names, descriptions, strict=True))
+
+
+def source_files(fmu: str, generated: Path) -> dict[str, Path]:
+    """Every file of one FMU's ``sources/``: name -> where it is now."""
+    prefix = generate.MODELS[fmu][1]
+    files = {}
+    for name in CORE_FILES:
+        files[f"{name}.h"] = HERE / f"{name}.h"
+        files[f"{name}.c"] = HERE / f"{name}.c"
+    for name in (*LAYER_HEADERS, *LAYER_SOURCES, f"{prefix}_model.c"):
+        files[name] = HERE / name
+    for name in generate.generated_names(fmu):
+        files[name] = generated / name
+    for name in FMI2_HEADERS:
+        files[name] = fmi_headers() / name
+    return files
+
+
+def _start_text(variable: generate.Variable) -> str | None:
+    if variable.start is None:
+        return None
+    if variable.kind == "Boolean":
+        return "true" if variable.start else "false"
+    if variable.kind == "Integer":
+        return str(int(variable.start))
+    return repr(float(variable.start))
+
+
+def model_description(fmu: str, sources: list[str]) -> bytes:
+    """The modelDescription.xml of one native FMU."""
+    import build_fmu
+
+    identifier = generate.MODELS[fmu][0]
+    wrapper = build_fmu._wrapper_class(fmu)
+    root = ET.Element("fmiModelDescription", {
+        "fmiVersion": "2.0", "modelName": identifier, "guid": generate.guid(fmu),
+        "description": f"{wrapper.description} (native C)", "author": wrapper.author,
+        "license": wrapper.license, "version": wrapper.version,
+        "generationTool": "fiac fmu_src/native/build_native.py (gcc)",
+        "variableNamingConvention": "structured", "numberOfEventIndicators": "0"})
+    cosimulation = ET.SubElement(root, "CoSimulation",
+                                 {"modelIdentifier": identifier, **COSIMULATION})
+    files = ET.SubElement(cosimulation, "SourceFiles")
+    for name in sources:
+        ET.SubElement(files, "File", name=name)
+    categories = ET.SubElement(root, "LogCategories")
+    for name, description in log_categories():
+        ET.SubElement(categories, "Category", name=name, description=description)
+    variables = ET.SubElement(root, "ModelVariables")
+    for v in generate.variables(fmu):
+        element = ET.SubElement(variables, "ScalarVariable", {
+            "name": v.name, "valueReference": str(v.value_reference),
+            "description": v.description, "causality": v.causality,
+            "variability": v.variability})
+        kind = ET.SubElement(element, v.kind)
+        start = _start_text(v)
+        if start is not None:
+            kind.set("start", start)
+    ET.SubElement(root, "ModelStructure")
+    return build_fmu.complete_model_description(ET.tostring(root, encoding="utf-8"), fmu)
+
+
+def compile_binary(sources: Path, identifier: str, target: Path) -> None:
+    """Compile the C files of ``sources`` into the shared library ``target`` with gcc."""
+    compiler = shutil.which("gcc")
+    if compiler is None:
+        raise NativeBuildError("no C compiler: the native FMUs need gcc "
+                               "(Debian/Ubuntu: apt-get install gcc)")
+    command = [compiler, *CFLAGS, "-shared", "-I", str(sources), "-o", str(target),
+               *sorted(str(p) for p in sources.glob("*.c")), "-lm"]
+    result = subprocess.run(command, capture_output=True, text=True, timeout=300)
+    if result.returncode != 0:
+        raise NativeBuildError(f"gcc failed on the {identifier} FMU:\n{result.stderr}")
+
+
+def build_fmu_file(fmu: str, generated: Path, staging: Path, output: Path) -> Path:
+    """Build one native FMU into ``output``; return its path."""
+    identifier = generate.MODELS[fmu][0]
+    sources = staging / identifier / "sources"
+    binaries = staging / identifier / "binaries" / "linux64"
+    sources.mkdir(parents=True)
+    binaries.mkdir(parents=True)
+    files = source_files(fmu, generated)
+    for name, path in files.items():
+        shutil.copy2(path, sources / name)
+    compile_binary(sources, identifier, binaries / f"{identifier}.so")
+    c_files = sorted(name for name in files if name.endswith(".c"))
+    description = model_description(fmu, c_files)
+    target = output / f"{identifier}.fmu"
+    temporary = target.with_suffix(".fmu.tmp")
+    with zipfile.ZipFile(temporary, "w", zipfile.ZIP_DEFLATED) as archive:
+        archive.writestr("modelDescription.xml", description)
+        archive.write(binaries / f"{identifier}.so", f"binaries/linux64/{identifier}.so")
+        for name in sorted(files):
+            archive.write(sources / name, f"sources/{name}")
+    temporary.replace(target)
+    return target
+
+
+def build(models_dir: str | Path) -> list[Path]:
+    """Build the native FMUs and their SSP package into ``models_dir``/native/2.0; return their
+    paths (controller, plant, SSP)."""
+    from fiac.core.parameters import CONTROLLER, PLANT
+    from fiac.ssp import SSP_NAME, write_ssp
+
+    output = Path(models_dir) / NATIVE_DIR
+    output.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="fiac_native_") as staging:
+        generated = Path(staging, "generated")
+        generate.generate(generated)
+        fmus = {fmu: build_fmu_file(fmu, generated, Path(staging), output)
+                for fmu in (CONTROLLER, PLANT)}
+    return [fmus[CONTROLLER], fmus[PLANT],
+            write_ssp(fmus[PLANT], fmus[CONTROLLER], output / SSP_NAME)]
