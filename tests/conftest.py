@@ -276,10 +276,9 @@ def fmus(fmu_paths: dict[str, Path], tmp_path_factory: pytest.TempPathFactory) -
             for fmu, path in fmu_paths.items()}
 
 
-@pytest.fixture
-def new_instance(fmus: dict[str, Fmu]) -> Iterable[Callable[..., Instance]]:
-    """``new_instance("plant" or "controller", name=...)``: instances freed after the test,
-    except those that ended fatal (abandoned, as FMI requires)."""
+def _instances(fmus: dict[str, Fmu]) -> Iterable[Callable[..., Instance]]:
+    """The body of the instance factories: instances freed after the test, except those that
+    ended fatal (abandoned, as FMI requires)."""
     created: list[Instance] = []
 
     def make(fmu: str, name: str = "instance") -> Instance:
@@ -291,6 +290,33 @@ def new_instance(fmus: dict[str, Fmu]) -> Iterable[Callable[..., Instance]]:
     for instance in created:
         if not instance.fatal:
             instance.free()
+
+
+@pytest.fixture
+def new_instance(fmus: dict[str, Fmu]) -> Iterable[Callable[..., Instance]]:
+    """``new_instance("plant" or "controller", name=...)``: a pythonfmu FMU instance."""
+    yield from _instances(fmus)
+
+
+@pytest.fixture(scope="session")
+def native_fmu_paths(fmu_paths: dict[str, Path]) -> dict[str, Path]:
+    """The native FMUs of the session's build (build_fmu.build writes them to native/2.0)."""
+    directory = fmu_paths["plant"].parent / "native" / "2.0"
+    return {fmu: directory / f"{script.stem}.fmu" for fmu, script in build_fmu.SCRIPTS.items()}
+
+
+@pytest.fixture(scope="session")
+def native_fmus(native_fmu_paths: dict[str, Path],
+                tmp_path_factory: pytest.TempPathFactory) -> dict[str, Fmu]:
+    """The native FMUs, extracted once: ``native_fmus["plant"]``, ``native_fmus["controller"]``."""
+    return {fmu: Fmu(path, tmp_path_factory.mktemp(f"unzip_native_{fmu}"))
+            for fmu, path in native_fmu_paths.items()}
+
+
+@pytest.fixture
+def new_native_instance(native_fmus: dict[str, Fmu]) -> Iterable[Callable[..., Instance]]:
+    """``new_native_instance("plant" or "controller", name=...)``: a native FMU instance."""
+    yield from _instances(native_fmus)
 
 
 @pytest.fixture(scope="session")
