@@ -422,3 +422,18 @@ def test_both_families_run_side_by_side(new_instance: object, new_native_instanc
     for k in range(100):
         rows = [harness.run_loop(*pair, k * 1e-3, [1e-3]) for pair in (python, native)]
         assert rows[0] == rows[1]
+
+
+def test_native_ssp_package_runs_like_the_pythonfmu_one(ssp_path: Path,
+                                                        native_fmu_paths: dict[str, Path]) -> None:
+    """models/native/2.0/FIACLoop.ssp: valid SSP 1.0, and fmpy's SSP master gives the same
+    rows as with the pythonfmu package."""
+    from fiac.ssp import SSP_NAME, FmpySspEngine, schema_errors
+
+    native_ssp = native_fmu_paths[PLANT].with_name(SSP_NAME)
+    assert schema_errors(native_ssp) == []
+    python = FmpySspEngine(ssp=ssp_path)({"disturbance_case": 3}, 2.0, 1e-3)
+    native = FmpySspEngine(ssp=native_ssp)({"disturbance_case": 3}, 2.0, 1e-3)
+    assert (native.status, len(native.data)) == (python.status, len(python.data)) == ("ok", 2001)
+    for name in python.data.dtype.names:
+        assert np.array_equal(python.data[name], native.data[name]), name
