@@ -12,6 +12,7 @@ import ctypes
 import ctypes.util
 import math
 import subprocess
+import sys
 import zipfile
 from pathlib import Path
 from xml.etree import ElementTree as ET
@@ -129,7 +130,8 @@ def test_closed_loop_equals_the_pythonfmu_loop(cosim: object, native_cosim: obje
                                                master_run: object, case: int,
                                                formulation: int) -> None:
     """Every output of both FMUs at every communication point of 20 s at 1 ms, in the same
-    fmpy master, both families loaded in one process."""
+    fmpy master, both families loaded in one process: within the issue's bound, and (measured
+    on CPython 3.11) bit for bit."""
     parameters = {"disturbance_case": case, "formulation": formulation}
     python = master_run(case) if formulation == 2 else cosim.run(parameters, 20.0, 1e-3)
     native = native_cosim.run(parameters, 20.0, 1e-3)
@@ -137,8 +139,8 @@ def test_closed_loop_equals_the_pythonfmu_loop(cosim: object, native_cosim: obje
     assert native.data.shape == python.data.shape and len(native.data) > 1000
     for name in python.data.dtype.names:
         assert relative_difference(python.data[name], native.data[name]) <= 1e-12, name
-        # measured: bit for bit (the issue's bound above is the contract)
-        assert np.array_equal(python.data[name], native.data[name], equal_nan=True), name
+        if sys.version_info[:2] == (3, 11):  # the C mirrors CPython 3.11's hypot and sum
+            assert np.array_equal(python.data[name], native.data[name], equal_nan=True), name
     if python.status == "violation":  # the paper's formulation leaves a band: same message
         assert native.message.split("discarded: ")[1] == python.message.split("discarded: ")[1]
 
@@ -152,7 +154,9 @@ def test_tunable_change_during_a_run_equals_the_python_core(new_native_instance:
                                  plant_values={"disturbance_case": 3}, during=during)
     python = harness.core_closed_loop(sizes, t0=0.25, plant_values={"disturbance_case": 3},
                                       during=during)
-    assert native == python  # bit for bit, rows (t, x1, x2, zeta, u)
+    assert relative_difference(np.array(python), np.array(native)) <= 1e-12
+    if sys.version_info[:2] == (3, 11):
+        assert native == python  # bit for bit, rows (t, x1, x2, zeta, u)
 
 
 def test_c_hypot_is_cpythons_not_libms(native_fmu_paths: dict[str, Path],

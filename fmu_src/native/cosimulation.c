@@ -569,19 +569,29 @@ static int set_value(FiacInstance *instance, const FiacVariable *v, double value
 #define GETTER_MODES (FIAC_INITIALIZATION | FIAC_STEPPING | FIAC_TERMINATED | FIAC_ERROR_STATE)
 #define SETTER_MODES (FIAC_INSTANTIATED | FIAC_INITIALIZATION | FIAC_STEPPING)
 
-/* The body of the six getters and setters: check the mode and the arrays, then each value. */
+/* What every getter and setter checks first: the mode, then the arrays (none needed for no
+ * values). */
+static int check_call(FiacInstance *instance, int modes, const char *function,
+                      const unsigned int references[], size_t count, int have_values)
+{
+    int status = fiac_check_mode(instance, modes, function);
+    if (status == FIAC_STATUS_OK && count > 0 && (references == NULL || !have_values)) {
+        fiac_log(instance, FIAC_STATUS_ERROR, "%s: NULL array for %u values", function,
+                 (unsigned)count);
+        return FIAC_STATUS_ERROR;
+    }
+    return status;
+}
+
+/* The body of the three getters: each value by reference. */
 static int get_values(FiacInstance *instance, const unsigned int references[], size_t count,
                       FiacType type, const char *function, double *reals, int *integers)
 {
     size_t i;
-    int status = fiac_check_mode(instance, GETTER_MODES, function);
+    int status = check_call(instance, GETTER_MODES, function, references, count,
+                            reals != NULL || integers != NULL);
     if (status != FIAC_STATUS_OK || count == 0) {
         return status;
-    }
-    if (references == NULL || (reals == NULL && integers == NULL)) {
-        fiac_log(instance, FIAC_STATUS_ERROR, "%s: NULL array for %u values", function,
-                 (unsigned)count);
-        return FIAC_STATUS_ERROR;
     }
     for (i = 0; i < count; ++i) {
         const FiacVariable *v = lookup(instance, references[i], type, function);
@@ -599,19 +609,16 @@ static int get_values(FiacInstance *instance, const unsigned int references[], s
     return FIAC_STATUS_OK;
 }
 
+/* The body of the three setters: each value by reference; the worst status is returned. */
 static int set_values(FiacInstance *instance, const unsigned int references[], size_t count,
                       FiacType type, const char *function, const double *reals,
                       const int *integers)
 {
     size_t i;
-    int status = fiac_check_mode(instance, SETTER_MODES, function), result;
+    int status = check_call(instance, SETTER_MODES, function, references, count,
+                            reals != NULL || integers != NULL), result;
     if (status != FIAC_STATUS_OK || count == 0) {
         return status;
-    }
-    if (references == NULL || (reals == NULL && integers == NULL)) {
-        fiac_log(instance, FIAC_STATUS_ERROR, "%s: NULL array for %u values", function,
-                 (unsigned)count);
-        return FIAC_STATUS_ERROR;
     }
     for (i = 0; i < count; ++i) {
         const FiacVariable *v = lookup(instance, references[i], type, function);
