@@ -285,38 +285,3 @@ FiacStatus controller_step(FIACController *controller, double t, double h, doubl
     *controller = c;
     return FIAC_OK;
 }
-
-void controller_get_state(const FIACController *controller,
-                          double state[CONTROLLER_STATE_SIZE])
-{
-    const double scalars[3 + SCALAR_STATES] = {
-        controller->time, controller->x1_held, controller->x2_held, controller->s0,
-        controller->observer_state, controller->r, controller->epsv_hat,
-        controller->vartheta_hat, controller->x2f};
-    memcpy(state, scalars, sizeof scalars);
-    memcpy(state + 3 + SCALAR_STATES, controller->theta_hat, sizeof controller->theta_hat);
-}
-
-FiacStatus controller_set_state(FIACController *controller,
-                                const double state[CONTROLLER_STATE_SIZE], FiacError *error)
-{
-    FIACController c = *controller;
-    FiacStatus status;
-    c.time = state[0];
-    c.x1_held = state[1];
-    c.x2_held = state[2];
-    c.s0 = state[3];
-    c.observer_state = state[4];
-    c.r = state[5];
-    c.epsv_hat = state[6];
-    c.vartheta_hat = state[7];
-    c.x2f = state[8];
-    memcpy(c.theta_hat, state + 3 + SCALAR_STATES, sizeof c.theta_hat);
-    status = evaluate(&c, c.time, c.x1_held, c.x2_held, error);
-    if (status != FIAC_OK) {
-        return status;
-    }
-    c.initialized = 1;
-    *controller = c;
-    return FIAC_OK;
-}

@@ -11,7 +11,8 @@
  * (the measurement interpolated linearly between t and t + h); u(t + h) is then evaluated from
  * the new states and the new measurement. After a call the fields named like the controller's
  * outputs (u, x_d, s1, x2c, ...) hold their values at the current time; a call that fails
- * leaves the controller as it was. No allocation, no global state: one struct per instance. */
+ * leaves the controller as it was. No allocation, no global state: one struct per instance,
+ * and the struct is the complete state (copy it to save and restore one). */
 #ifndef FIAC_CONTROLLER_H
 #define FIAC_CONTROLLER_H
 
@@ -22,10 +23,8 @@
 #define PAPER 1
 #define CORRECTED 2
 
-/* The scalar states, in the order of rates[] and of controller_get_state after the first 3. */
+/* The scalar states (s0, observer_state, r, epsv_hat, vartheta_hat, x2f), in rates[]. */
 #define SCALAR_STATES 6
-/* time, x1_held, x2_held, the scalar states, the 81 weights. */
-#define CONTROLLER_STATE_SIZE (3 + SCALAR_STATES + RBFNN_NODES)
 
 typedef struct {
     ControllerParameters parameters;
@@ -58,14 +57,5 @@ FiacStatus controller_initialize(FIACController *controller, double t0, double x
  * t + h. NonFiniteInput, ConstraintViolation or a failure leave the controller unchanged. */
 FiacStatus controller_step(FIACController *controller, double t, double h, double x1,
                            double x2, FiacError *error);
-
-/* The complete state: time, held measurement, scalar states, then the 81 weights. */
-void controller_get_state(const FIACController *controller,
-                          double state[CONTROLLER_STATE_SIZE]);
-
-/* Restore a state of controller_get_state (with the parameters in force then); the rates and
- * outputs are re-evaluated from it, which reproduces them bit for bit. */
-FiacStatus controller_set_state(FIACController *controller,
-                                const double state[CONTROLLER_STATE_SIZE], FiacError *error);
 
 #endif
