@@ -24,7 +24,7 @@ from fmpy.validation import validate_fmu
 
 from fiac.core.disturbances import ignored_settings
 from fiac.core.errors import ParameterError
-from fiac.core.parameters import CONTROLLER, PLANT, defaults, resolve, retuned
+from fiac.core.parameters import CONTROLLER, PLANT, Parameter, defaults, for_fmu, resolve, retuned
 
 ERROR = 3
 WARNING = 1
@@ -441,3 +441,42 @@ def test_native_ssp_package_runs_like_the_pythonfmu_one(ssp_path: Path,
     assert (native.status, len(native.data)) == (python.status, len(python.data)) == ("ok", 2001)
     for name in python.data.dtype.names:
         assert np.array_equal(python.data[name], native.data[name]), name
+
+
+def _edge_values(parameter: Parameter) -> list[object]:
+    """Values at and just past each end of a parameter's range, and non-finite ones."""
+    if parameter.kind == "Integer":
+        return [int(parameter.minimum) - 1, *range(int(parameter.minimum),
+                                                   int(parameter.maximum) + 1),
+                int(parameter.maximum) + 1]
+    ends = [parameter.minimum, parameter.maximum]
+    return [*ends, math.nextafter(ends[0], -math.inf), math.nextafter(ends[1], math.inf),
+            math.nan, math.inf, -math.inf]
+
+
+@pytest.mark.parametrize("fmu", FMUS)
+def test_parameter_checks_agree_with_the_python_core(new_native_instance: object,
+                                                     fmu: str) -> None:
+    """Every parameter at its range's edges: the native FMU refuses exactly what
+    fiac.core.parameters.resolve refuses, with the same message (generated checks)."""
+    instance = new_native_instance(fmu)
+    checked = 0
+    for parameter in for_fmu(fmu):
+        if parameter.kind == "Boolean":
+            continue
+        for value in _edge_values(parameter):
+            instance.slave.reset()
+            instance.enter(**{parameter.name: value})
+            try:
+                resolve(fmu, {parameter.name: value})
+            except ParameterError as error:
+                with pytest.raises(FMICallException) as raised:
+                    instance.exit()
+                assert raised.value.status == ERROR
+                assert instance.log.text(STATUS_ERROR).endswith(str(error)), (parameter, value)
+            else:
+                instance.exit()
+            checked += 1
+    instance.slave.reset()
+    instance.initialized = False  # nothing to terminate
+    assert checked > 5 * len(for_fmu(fmu)) // 2
