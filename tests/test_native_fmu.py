@@ -428,16 +428,20 @@ def test_both_families_run_side_by_side(new_instance: object, new_native_instanc
         assert rows[0] == rows[1]
 
 
+@pytest.mark.parametrize("engine", ["fmpy", "libcosim"])
 def test_native_ssp_package_runs_like_the_pythonfmu_one(ssp_path: Path,
-                                                        native_fmu_paths: dict[str, Path]) -> None:
-    """models/native/2.0/FIACLoop.ssp: valid SSP 1.0, and fmpy's SSP master gives the same
-    rows as with the pythonfmu package."""
+                                                        native_fmu_paths: dict[str, Path],
+                                                        engine: str) -> None:
+    """models/native/2.0/FIACLoop.ssp: valid SSP 1.0, and fmpy's SSP master and libcosim (a
+    C++ host) give the same rows as with the pythonfmu package."""
+    from fiac.libcosim_engine import LibcosimEngine
     from fiac.ssp import SSP_NAME, FmpySspEngine, schema_errors
 
     native_ssp = native_fmu_paths[PLANT].with_name(SSP_NAME)
     assert schema_errors(native_ssp) == []
-    python = FmpySspEngine(ssp=ssp_path)({"disturbance_case": 3}, 2.0, 1e-3)
-    native = FmpySspEngine(ssp=native_ssp)({"disturbance_case": 3}, 2.0, 1e-3)
+    master = {"fmpy": FmpySspEngine, "libcosim": LibcosimEngine}[engine]
+    python = master(ssp=ssp_path)({"disturbance_case": 3}, 2.0, 1e-3)
+    native = master(ssp=native_ssp)({"disturbance_case": 3}, 2.0, 1e-3)
     assert (native.status, len(native.data)) == (python.status, len(python.data)) == ("ok", 2001)
     for name in python.data.dtype.names:
         assert np.array_equal(python.data[name], native.data[name]), name
