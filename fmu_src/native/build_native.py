@@ -33,7 +33,7 @@ HERE = Path(__file__).resolve().parent
 CORE_FILES = ("errors", "pymath", "bounds", "transformation", "observer", "rbfnn",
               "dynamic_signal", "disturbances", "plant", "controller")
 LAYER_HEADERS = ("model.h", "cosimulation.h")
-LAYER_SOURCES = ("cosimulation.c", "fmi2_cs.c")
+LAYER_SOURCE = "cosimulation.c"
 #: The FMI 2.0 headers (from fmpy's c-code folder).
 FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 
@@ -75,18 +75,20 @@ def log_categories() -> list[tuple[str, str]]:
     return list(zip(names, descriptions, strict=True))
 
 
-def source_files(fmu: str, generated: Path) -> dict[str, Path]:
-    """Every file of one FMU's ``sources/``: name -> where it is now."""
+def source_files(fmu: str, generated: Path, fmi_layer: str = "fmi2_cs.c",
+                 fmi_headers_names: tuple[str, ...] = FMI2_HEADERS) -> dict[str, Path]:
+    """Every file of one FMU's ``sources/`` (with the FMI layer ``fmi_layer`` and fmpy's
+    headers ``fmi_headers_names``): name -> where it is now."""
     prefix = generate.MODELS[fmu][1]
     files = {}
     for name in CORE_FILES:
         files[f"{name}.h"] = HERE / f"{name}.h"
         files[f"{name}.c"] = HERE / f"{name}.c"
-    for name in (*LAYER_HEADERS, *LAYER_SOURCES, f"{prefix}_model.c"):
+    for name in (*LAYER_HEADERS, LAYER_SOURCE, fmi_layer, f"{prefix}_model.c"):
         files[name] = HERE / name
     for name in generate.generated_names(fmu):
         files[name] = generated / name
-    for name in FMI2_HEADERS:
+    for name in fmi_headers_names:
         files[name] = fmi_headers() / name
     return files
 
@@ -135,13 +137,15 @@ def model_description(fmu: str, sources: list[str]) -> bytes:
     return build_fmu.complete_model_description(ET.tostring(root, encoding="utf-8"), fmu)
 
 
-def compile_binary(sources: Path, identifier: str, target: Path) -> None:
-    """Compile the C files of ``sources`` into the shared library ``target`` with gcc."""
-    compiler = shutil.which("gcc")
-    if compiler is None:
-        raise NativeBuildError("no C compiler: the native FMUs need gcc "
+def compile_binary(sources: Path, identifier: str, target: Path, compiler: str = "gcc",
+                   flags: tuple[str, ...] = CFLAGS) -> None:
+    """Compile the C files of ``sources`` into the shared library ``target`` (gcc by default;
+    another gcc, e.g. a cross compiler, with its ``flags``)."""
+    program = shutil.which(compiler)
+    if program is None:
+        raise NativeBuildError(f"no C compiler {compiler}: the native FMUs need gcc "
                                "(Debian/Ubuntu: apt-get install gcc)")
-    command = [compiler, *CFLAGS, "-shared", "-I", str(sources), "-o", str(target),
+    command = [program, *flags, "-shared", "-I", str(sources), "-o", str(target),
                *sorted(str(p) for p in sources.glob("*.c")), "-lm"]
     result = subprocess.run(command, capture_output=True, text=True, timeout=300)
     if result.returncode != 0:
