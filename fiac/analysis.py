@@ -64,6 +64,8 @@ def summary(result: SimulationResult) -> dict[str, float | str | int | None]:
     row: dict[str, float | str | int | None] = {
         "status": result.status,
         "violation_time": result.violation_time,
+        "violation_state": result.violation.state if result.violation else None,
+        "violation_edge": result.violation.edge if result.violation else None,
         "margin_x1": margins["x1"],
         "margin_x2": margins["x2"],
         "tracking_error": tracking_error(data),

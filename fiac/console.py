@@ -131,7 +131,9 @@ TABLE_COLUMNS = (
 def _cell(row: Mapping[str, object], key: str, fmt: str) -> str:
     value = row.get(key)
     if key == "status" and value == "violation":
-        return f"left {row['violation_time']:.2f}s"
+        state, edge = row.get("violation_state"), row.get("violation_edge")
+        where = f"{state} left {edge}" if state and edge else "left"
+        return f"{where} {row['violation_time']:.2f}s"
     if value is None or (isinstance(value, float) and math.isnan(value)):
         return "-"
     return fmt.format(value)

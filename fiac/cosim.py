@@ -59,9 +59,11 @@ from fiac.simulate import (
     CONTROLLER_OUTPUTS,
     PLANT_OUTPUTS,
     SimulationResult,
+    classify_step_failure,
     communication_points,
     result_dtype,
 )
+from fiac.violations import BandExit, exit_from_values, locate_exit
 
 #: Where ``python build_fmu.py`` puts the FMUs.
 MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
@@ -72,8 +74,9 @@ DEFAULT_CONTROLLER_FMU = MODELS_DIR / "FIACController.fmu"
 DISCARD, ERROR, FATAL = 2, 3, 4
 STATUS_LABELS = ("OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING")
 
-#: The wrappers' text for a state that reached its band (fiac.core.errors.ConstraintViolation).
-VIOLATION_PATTERN = re.compile(r"t = (\S+) s: \w+ = \S+ has left its band")
+#: The wrappers' text for a state that reached its band (fiac.core.errors.ConstraintViolation):
+#: the groups are the time, the state, its value and the band's lower and upper bound.
+VIOLATION_PATTERN = re.compile(r"t = (\S+) s: (\w+) = (\S+) has left its band \((\S+), (\S+)\)")
 
 #: Largest value an fmi2Integer (a C int) holds.
 _INT32 = (-(2**31), 2**31 - 1)
@@ -429,9 +432,10 @@ class CoSimulation:
         p_step, p_get, p_set = p_slave.doStep, p_slave.getReal, p_slave.setReal
         c_step, c_get, c_set = c_slave.doStep, c_slave.getReal, c_slave.setReal
         stride = max(1, n // 100)
+        checkpoint = _Checkpoint(plant)
 
         who, t, k, stepping = plant, start_time, -1, False
-        status, message, violation_time = "ok", "", None
+        status, message, violation_time, violation = "ok", "", None, None
         try:
             for instance in (plant, controller):
                 who = instance
@@ -455,6 +459,7 @@ class CoSimulation:
             stepping = True
             for first in range(0, n, stride):
                 last = min(n, first + stride)
+                checkpoint.take(first)
                 for k in range(first, last):
                     t = start_time + k * step_size
                     who = plant
@@ -476,16 +481,23 @@ class CoSimulation:
                 instance.state = "terminated"
         except FMICallException as error:
             who.failed(error.status)
-            status, message, violation_time = _failure(who, error, t, step_size)
+            message, reported = _failure(who, error, t, step_size)
+            found = None
+            if stepping and 0 <= k < n:  # a step failed: where in it did the plant leave?
+                found = checkpoint.locate(k, rows, start_time, step_size)
+            status, message, violation_time, violation = classify_step_failure(
+                found, t, message, reported)
+        checkpoint.discard()
         recorded = k + 1 if stepping else 0  # rows 0..k: up to the last point reached
         return SimulationResult(data[:recorded].copy(), status, message, violation_time,
-                                time.perf_counter() - clock, _messages(plant, controller))
+                                time.perf_counter() - clock, _messages(plant, controller),
+                                violation)
 
 
 def _failure(instance: _Instance, error: FMICallException, t: float,
-             step_size: float) -> tuple[str, str, float | None]:
-    """(status, message, violation time) of a run that ``error`` of ``instance`` ended; ``t``
-    is the last communication point reached."""
+             step_size: float) -> tuple[str, BandExit | None]:
+    """(message, the violation the FMU logged, if it did) of a run that ``error`` of
+    ``instance`` ended; ``t`` is the last communication point reached."""
     logged = instance.errors()
     text = "\n".join(logged) if logged else "(the FMU logged no message)"
     message = (f"t = {t:.10g} s: {error.function} of the {instance.fmu.role} returned "
@@ -494,8 +506,109 @@ def _failure(instance: _Instance, error: FMICallException, t: float,
     for line in logged:
         found = VIOLATION_PATTERN.search(line)
         if found:
-            return "violation", message, logged_violation_time(float(found.group(1)), end)
-    return "error", message, None
+            when, state, value, lower, upper = found.groups()
+            return message, exit_from_values(logged_violation_time(float(when), end), state,
+                                             float(value), float(lower), float(upper))
+    return message, None
+
+
+class _Checkpoint:
+    """The plant FMU's state (fmi2GetFMUstate) at a recent communication point, to find
+    where in a failing step the plant left its band (:func:`fiac.violations.locate_exit`).
+
+    :meth:`take` saves the state at the start of every chunk of the run (about 100 per run,
+    each a few microseconds); :meth:`locate` restores it, steps the plant again with the
+    recorded u up to the start of the failing step (the same calls with the same inputs: the
+    same state) and locates the exit in that step. Nothing is done for a plant FMU without
+    canGetAndSetFMUstate.
+    """
+
+    def __init__(self, plant: _Instance) -> None:
+        self.plant = plant
+        self.enabled = bool(plant.fmu.description.coSimulation.canGetAndSetFMUstate)
+        self.step = 0
+        self.state: object | None = None
+
+    def take(self, step: int) -> None:
+        """Save the plant's state at communication point ``step`` (freeing the last one)."""
+        if self.enabled:
+            self.discard()
+            try:
+                self.state = self.plant.slave.getFMUstate()
+            except FMICallException:  # not as capable as it says: run on without
+                self.enabled = False
+            self.step = step
+
+    def discard(self) -> None:
+        """Free the saved state (not on a fatal instance: nothing may be called on it)."""
+        if self.state is not None and self.plant.state != "fatal":
+            self.plant.slave.freeFMUstate(self.state)
+        self.state = None
+
+    def locate(self, failed: int, rows: np.ndarray, start_time: float,
+               step_size: float) -> BandExit | None:
+        """Where the plant left its band in the step from communication point ``failed``,
+        given the recorded rows (whose u column is the input of each step); None if it did
+        not, or if the plant FMU cannot be taken back (its state, an fmi2Error or worse)."""
+        if self.state is None or self.plant.state not in ("stepping", "discarded"):
+            return None
+        slave, plant = self.plant.slave, self.plant
+        u_column = 1 + len(PLANT_OUTPUTS) + CONTROLLER_OUTPUTS.index("u")
+        (u_ref,) = plant.fmu.input_refs
+        mark = len(plant.log)
+        try:
+            slave.setFMUstate(self.state)
+            for k in range(self.step, failed):
+                slave.setReal([u_ref], [float(rows[k, u_column])])
+                slave.doStep(start_time + k * step_size, step_size)
+            slave.setReal([u_ref], [float(rows[failed, u_column])])
+            x_refs = [plant.fmu.variables[name].valueReference for name in ("x1", "x2")]
+            return locate_exit(FmuPlant(slave, x_refs, plant.failed),
+                               start_time + failed * step_size, step_size)
+        except FMICallException as error:
+            if error.status >= ERROR:
+                plant.failed(error.status)
+            return None
+        finally:
+            del plant.log[mark:]  # the messages of the trial steps are not the run's
+
+
+class FmuPlant:
+    """:class:`fiac.violations.Plant` over a plant FMU's fmpy slave whose input u is set:
+    fmi2GetFMUstate, fmi2SetFMUstate, fmi2FreeFMUstate and fmi2DoStep, with (x1, x2) read by
+    the value references ``x_refs``. A step that returns fmi2Discard counts as failed (the
+    plant diverged); fmi2Error or worse ends the search (re-raised, after ``on_failure`` is
+    told the status). No state is freed once the FMU returned fmi2Fatal."""
+
+    def __init__(self, slave: FMU2Slave, x_refs: list[int],
+                 on_failure: Callable[[int], object] | None = None) -> None:
+        self.slave = slave
+        self.x_refs = x_refs
+        self.on_failure = on_failure
+        self.fatal = False
+
+    def save(self) -> object:
+        return self.slave.getFMUstate()
+
+    def restore(self, state: object) -> None:
+        self.slave.setFMUstate(state)
+
+    def discard(self, state: object) -> None:
+        if not self.fatal:
+            self.slave.freeFMUstate(state)
+
+    def step(self, t: float, h: float) -> tuple[float, float] | None:
+        try:
+            self.slave.doStep(t, h)
+        except FMICallException as error:
+            if error.status < ERROR:
+                return None
+            self.fatal = error.status >= FATAL
+            if self.on_failure is not None:
+                self.on_failure(error.status)
+            raise
+        x1, x2 = self.slave.getReal(self.x_refs)
+        return x1, x2
 
 
 def logged_violation_time(logged: float, end: float) -> float:

@@ -30,6 +30,7 @@ from fiac.core.controller import FIACController
 from fiac.core.errors import ConstraintViolation, FiacError
 from fiac.core.parameters import CONTROLLER, PLANT, signals
 from fiac.core.plant import FIACPlant, plant_derivatives
+from fiac.violations import BandExit, CorePlant, exit_from_values, locate_exit, nearest_edge
 
 PLANT_OUTPUTS = tuple(s.name for s in signals(PLANT, "output"))
 CONTROLLER_OUTPUTS = tuple(s.name for s in signals(CONTROLLER, "output"))
@@ -43,8 +44,9 @@ COLUMNS = PLANT_OUTPUTS + CONTROLLER_OUTPUTS
 class SimulationResult:
     """A run's recorded signals and how it ended.
 
-    ``status`` is ``ok``, ``violation`` (a state reached its band; ``violation_time`` says
-    when) or ``error``; the data recorded up to the stop are kept in every case.
+    ``status`` is ``ok``, ``violation`` (a state reached its band: ``violation`` says which
+    state, which edge and when, ``violation_time`` is its time) or ``error`` (any other
+    fault); the data recorded up to the stop are kept in every case.
     """
 
     data: np.ndarray
@@ -53,6 +55,7 @@ class SimulationResult:
     violation_time: float | None = None
     wall_time: float = 0.0
     messages: list[str] = field(default_factory=list)
+    violation: BandExit | None = None
 
     @property
     def ok(self) -> bool:
@@ -87,6 +90,26 @@ def failure(error: FiacError) -> tuple[str, float | None]:
     return "error", getattr(error, "time", None)
 
 
+def classify_step_failure(found: BandExit | None, step_start: float, cause: str,
+                          fallback: BandExit | None = None,
+                          ) -> tuple[str, str, float | None, BandExit | None]:
+    """(status, message, violation time, band exit) of a run that a failing communication
+    step from ``step_start`` ended, ``cause`` saying what failed.
+
+    ``found`` is where :func:`fiac.violations.locate_exit` found the plant leaving a band
+    within the step: the run is a violation there, whatever failed (the controller seeing the
+    state outside, or the plant diverging after the huge u that a state near its band
+    causes). Without it, ``fallback`` (a violation that a component reported itself) makes
+    it a violation, and anything else is an ``error``.
+    """
+    if found is not None:
+        return ("violation", f"{found.describe()}, within the step from t = {step_start:.10g} "
+                f"s; then: {cause}", found.time, found)
+    if fallback is not None:
+        return "violation", cause, fallback.time, fallback
+    return "error", cause, None, None
+
+
 def simulate_sampled(plant_values: Mapping[str, object] | None = None,
                      controller_values: Mapping[str, object] | None = None,
                      stop_time: float = 20.0, step_size: float = 1e-3,
@@ -102,7 +125,8 @@ def simulate_sampled(plant_values: Mapping[str, object] | None = None,
         rows[k] = (t, plant.x1, plant.x2, plant.zeta,
                    *[getattr(controller, name) for name in CONTROLLER_OUTPUTS])
 
-    status, message, violation_time, recorded = "ok", "", None, 0
+    status, message, violation_time, violation, recorded = "ok", "", None, None, 0
+    t, u, before = start_time, 0.0, None
     try:
         plant.initialize(start_time)
         u = controller.initialize(start_time, plant.x1, plant.x2)
@@ -110,16 +134,24 @@ def simulate_sampled(plant_values: Mapping[str, object] | None = None,
         recorded = 1
         for k in range(n):
             t = start_time + k * step_size
+            before = plant.get_state()
             plant.step(t, step_size, u)
             u = controller.step(t, step_size, plant.x1, plant.x2)
             record(k + 1, start_time + (k + 1) * step_size)
             recorded = k + 2
     except FiacError as error:
-        status, violation_time = failure(error)
-        message = str(error)
+        reported = (exit_from_values(error.time, error.state, error.value, error.lower,
+                                     error.upper)
+                    if isinstance(error, ConstraintViolation) else None)
+        found = None
+        if before is not None:  # a step failed: where in it did the plant leave its band?
+            plant.set_state(before)
+            found = locate_exit(CorePlant(plant, u), t, step_size)
+        status, message, violation_time, violation = classify_step_failure(
+            found, t, str(error), reported)
     data = np.rec.fromarrays(rows[:recorded].T, dtype=result_dtype()).view(np.ndarray)
     return SimulationResult(data, status, message, violation_time,
-                            time.perf_counter() - clock)
+                            time.perf_counter() - clock, violation=violation)
 
 
 def simulate_continuous(plant_values: Mapping[str, object] | None = None,
@@ -159,19 +191,24 @@ def simulate_continuous(plant_values: Mapping[str, object] | None = None,
     band_margin.terminal = True  # type: ignore[attr-defined]
     n = communication_points(start_time, stop_time, output_interval)
     grid = start_time + output_interval * np.arange(n + 1)
-    status, message, violation_time = "ok", "", None
+    status, message, violation_time, violation = "ok", "", None, None
     try:
         solution = solve_ivp(rhs, (start_time, stop_time), y0, method=method, t_eval=grid,
                              rtol=rtol, atol=atol, events=band_margin)
         times, states = solution.t, solution.y
         if solution.status == 1:
             violation_time = float(solution.t_events[0][0])
+            event_state = solution.y_events[0][0]
+            _, violation = nearest_edge(violation_time, event_state[0], event_state[1])
             status = "violation"
-            message = f"t = {violation_time:.6g} s: a state has reached its band"
+            message = (f"t = {violation_time:.6g} s: {violation.state} has reached its "
+                       f"{violation.edge} band (to {BAND_EVENT_MARGIN:g} of the band's width)")
         elif not solution.success:
             status, message = "error", solution.message
     except ConstraintViolation as error:
         status, violation_time, message = "violation", error.time, str(error)
+        violation = exit_from_values(error.time, error.state, error.value, error.lower,
+                                     error.upper)
         times, states = np.empty(0), np.empty((len(y0), 0))
     rows = np.full((len(times), 1 + len(COLUMNS)), np.nan)
     for k, t in enumerate(times):
@@ -181,4 +218,4 @@ def simulate_continuous(plant_values: Mapping[str, object] | None = None,
                    *[getattr(controller, name) for name in CONTROLLER_OUTPUTS])
     data = np.rec.fromarrays(rows.T, dtype=result_dtype()).view(np.ndarray)
     return SimulationResult(data, status, message, violation_time,
-                            time.perf_counter() - clock)
+                            time.perf_counter() - clock, violation=violation)

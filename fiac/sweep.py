@@ -61,7 +61,8 @@ TABLE_HEAD = 10
 #: keys of :func:`fiac.analysis.summary` (the first ones are the issue's), ``min_margin`` and
 #: the run's message. Name -> pyarrow type name.
 METRIC_COLUMNS: dict[str, str] = {
-    "status": "string", "violation_time": "float64", "margin_x1": "float64",
+    "status": "string", "violation_time": "float64", "violation_state": "string",
+    "violation_edge": "string", "margin_x1": "float64",
     "margin_x2": "float64", "min_margin": "float64", "tracking_error": "float64",
     "max_abs_u": "float64", "wall_time": "float64", "final_error": "float64",
     "u_sign_changes": "int64", "epsv_hat": "float64", "vartheta_hat": "float64",

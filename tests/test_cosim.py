@@ -119,16 +119,21 @@ def test_paper_formulation_violation_matches_the_sampled_loop(runs) -> None:
     assert 4.0 < result.violation_time < 4.5
     assert_same_run(result, reference)
     assert bit_identical(result.data, reference.data)
-    # the partial data end at the last communication point before the violation
-    assert result.data["time"][-1] == pytest.approx(result.violation_time - H, abs=1e-12)
-    # the message is the FMU's log text, with the time
-    assert "has left its band" in result.message
-    assert reference.message in result.message
-    assert f"t = {result.violation_time - H:.10g} s" in result.message
-    assert "fmi2DoStep of the controller returned discard" in result.message
+    # the partial data end at the start of the step in which the band was left
+    last = result.data["time"][-1]
+    assert last < result.violation_time <= last + H
+    assert result.violation == reference.violation
+    # the message says where the plant left, then what failed: the FMU's log text
+    exit_ = result.violation
+    assert result.message.startswith(f"{exit_.state} left its {exit_.edge} band at "
+                                     f"t = {exit_.time:.10g} s")
+    controller_text = reference.message.split("; then: ", 1)[1]  # the core's own message
+    assert "has left its band" in controller_text
+    assert controller_text in result.message
+    assert f"t = {last:.10g} s: fmi2DoStep of the controller returned discard" in result.message
     assert len(result.messages) == 1
     assert result.messages[0].startswith("[DISCARD] FIACController ")
-    assert reference.message in result.messages[0]
+    assert controller_text in result.messages[0]
 
 
 @pytest.mark.parametrize("case", CASES)
