@@ -19,16 +19,22 @@ TRACKING_WINDOW = (5.0, 20.0)
 ADAPTIVE_PARAMETERS = ("epsv_hat", "vartheta_hat", "theta_hat_norm")
 
 
+#: The band (lower, upper) of each constrained state, as result columns.
+BAND_COLUMNS = {"x1": ("b1_lower", "b1_upper"), "x2": ("b2_lower", "b2_upper")}
+
+
+def band_distance(data: np.ndarray, state: str) -> np.ndarray:
+    """Distance of ``state`` (x1 or x2) to the nearer edge of its band at every recorded time
+    (negative: outside)."""
+    lower, upper = BAND_COLUMNS[state]
+    return np.minimum(data[state] - data[lower], data[upper] - data[state])
+
+
 def band_margins(data: np.ndarray) -> dict[str, float]:
     """Smallest distance of x1 and x2 to their bands over the run (negative: band left)."""
     if len(data) == 0:
         return {"x1": math.nan, "x2": math.nan}
-    return {
-        "x1": float(np.min(np.minimum(data["x1"] - data["b1_lower"],
-                                      data["b1_upper"] - data["x1"]))),
-        "x2": float(np.min(np.minimum(data["x2"] - data["b2_lower"],
-                                      data["b2_upper"] - data["x2"]))),
-    }
+    return {state: float(np.min(band_distance(data, state))) for state in BAND_COLUMNS}
 
 
 def tracking_error(data: np.ndarray, window: tuple[float, float] = TRACKING_WINDOW) -> float:

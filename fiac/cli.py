@@ -84,7 +84,7 @@ def command_simulate(args: argparse.Namespace) -> int:
     if args.plot:
         from fiac.plots import run_figure
 
-        run_figure(result.data, Path(args.plot), _title(parameters))
+        run_figure(result, Path(args.plot), _title(parameters))
         say(args, f"wrote {args.plot}")
     if len(result.data):
         say(args, format_table({_title(parameters): summary(result)}, "run"))
@@ -101,7 +101,7 @@ def _title(parameters: Mapping[str, object]) -> str:
 
 def command_cases(args: argparse.Namespace) -> int:
     """The main job: cases 1-3 as a co-simulation, a table and the figures of Figs. 4-7."""
-    from fiac.plots import signals_figure, state_figure
+    from fiac.plots import control_figure, signals_figure, state_figure
 
     base = parameters_from(args)
     engine = make_engine(args)
@@ -117,14 +117,14 @@ def command_cases(args: argparse.Namespace) -> int:
     say(args, f"FIAC ({formulation} formulation), {args.engine} engine, "
               f"{args.stop_time:g} s at a step of {args.step_size:g} s")
     say(args, format_table(rows, "case"))
-    data = {label: result.data for label, result in results.items()}
     out = Path(args.output_dir)
     written = [
-        state_figure(data, "x1", out / "x1_cases.png", f"x1 in cases 1-3 ({formulation})"),
-        state_figure(data, "x2", out / "x2_cases.png", f"x2 in cases 1-3 ({formulation})"),
-        signals_figure(data, ("epsv_hat", "vartheta_hat", "theta_hat_norm"),
+        state_figure(results, "x1", out / "x1_cases.png", f"x1 in cases 1-3 ({formulation})"),
+        state_figure(results, "x2", out / "x2_cases.png", f"x2 in cases 1-3 ({formulation})"),
+        control_figure(results, out / "u_cases.png", f"u in cases 1-3 ({formulation})"),
+        signals_figure(results, ("epsv_hat", "vartheta_hat", "theta_hat_norm"),
                        out / "adaptive_parameters.png", "Adaptive parameters"),
-        signals_figure(data, ("r", "zeta"), out / "r_zeta.png",
+        signals_figure(results, ("r", "zeta"), out / "r_zeta.png",
                        "Dynamic signal r and unmodeled dynamics zeta"),
     ]
     say(args, "figures: " + ", ".join(str(path) for path in written))
@@ -133,7 +133,7 @@ def command_cases(args: argparse.Namespace) -> int:
 
 def command_compare(args: argparse.Namespace) -> int:
     """The paper's Figs. 2-3 comparison as parameter settings."""
-    from fiac.plots import state_figure
+    from fiac.plots import control_figure, state_figure
 
     base = parameters_from(args)
     base.setdefault("disturbance_case", 1)
@@ -146,10 +146,13 @@ def command_compare(args: argparse.Namespace) -> int:
         close_engine(engine)
     say(args, f"Comparison (Figs. 2-3), case {base['disturbance_case']}, {args.engine} engine")
     say(args, format_table({label: summary(r) for label, r in results.items()}, "controller"))
-    data = {label: result.data for label, result in results.items()}
     out = Path(args.output_dir)
-    written = [state_figure(data, state, out / f"compare_{state}.png",
-                            f"{state} under the compared controllers") for state in ("x1", "x2")]
+    case = base["disturbance_case"]
+    written = [state_figure(results, state, out / f"compare_{state}.png",
+                            f"{state} under the compared controllers, case {case}")
+               for state in ("x1", "x2")]
+    written.append(control_figure(results, out / "compare_u.png",
+                                  f"u of the compared controllers, case {case}"))
     say(args, "figures: " + ", ".join(str(path) for path in written))
     return 0
 

@@ -592,7 +592,7 @@ def heatmap(spec: SweepSpec, rows: Sequence[Mapping[str, object]], path: Path) -
     """
     from matplotlib.patches import Patch, Rectangle
 
-    from fiac.plots import plt, save_figure
+    from fiac.plots import parameter_label, plt, save_figure
 
     xname, yname = plot_axes(spec)
     nx, ny = len(spec.grid[xname]), len(spec.grid[yname])
@@ -620,8 +620,8 @@ def heatmap(spec: SweepSpec, rows: Sequence[Mapping[str, object]], path: Path) -
         ticks = range(0, len(values), max(1, math.ceil(len(values) / 10)))
         set_ticks(list(ticks))
         set_labels([_short(values[k]) for k in ticks])
-    axes.set_xlabel(xname)
-    axes.set_ylabel(yname)
+    axes.set_xlabel(parameter_label(xname))
+    axes.set_ylabel(parameter_label(yname))
     counts = {status: sum(row["status"] == status for row in rows) for status in marks}
     axes.set_title(f"{len(rows)} runs of {spec.stop_time:g} s: {counts['violation']} "
                    f"violations, {counts['error']} errors")

@@ -49,7 +49,7 @@ def test_simulate_writes_csv_and_figure(models: str, tmp_path: Path, capsys):
     data = read_csv(csv)
     assert data.dtype.names == ("time", *COLUMNS)
     assert len(data) == 2001 and data["time"][-1] == pytest.approx(2.0)
-    assert axes_of(png) == 3
+    assert axes_of(png) == 5  # x1, x2, log-scale errors and distances, u and its last 50 ms
 
 
 def test_simulate_reports_an_early_stop_with_exit_1(models: str, tmp_path: Path, capsys):
@@ -71,8 +71,8 @@ def test_cases_prints_the_table_and_draws_figs_4_to_7(models: str, tmp_path: Pat
     out = capsys.readouterr().out
     for label in ("case 1", "case 2", "case 3", "margin x1", "max|u|", "RTF"):
         assert label in out
-    expected = {"x1_cases.png": 1, "x2_cases.png": 1, "adaptive_parameters.png": 3,
-                "r_zeta.png": 2}
+    expected = {"x1_cases.png": 3, "x2_cases.png": 3, "u_cases.png": 6,
+                "adaptive_parameters.png": 3, "r_zeta.png": 2}
     for name, axes in expected.items():
         assert axes_of(tmp_path / name) == axes, name
 
@@ -83,7 +83,8 @@ def test_compare_runs_the_four_controllers(models: str, tmp_path: Path, capsys):
     assert code == 0
     assert capsys.readouterr().out == ""
     for name in ("compare_x1.png", "compare_x2.png"):
-        assert axes_of(tmp_path / name) == 1
+        assert axes_of(tmp_path / name) == 3
+    assert axes_of(tmp_path / "compare_u.png") == 8
     code = main(["compare", "--case", "3", "--models", models, "--output-dir", str(tmp_path),
                  "--stop-time", "6"])
     out = capsys.readouterr().out
