@@ -7,6 +7,7 @@ rewrites the sections of README.md between ``<!-- BEGIN name -->`` and ``<!-- EN
 * ``masters``: the fiac master, fmpy's SSP master and libcosim side by side (needs the FMUs);
 * ``rbf``: the choice of the network's width σ and bias b, which the paper does not give;
 * ``windup``: case 3 over 80 s with the conditional integration of s0 on and off;
+* ``limits``: case 3 with and without output limits on u, and its figures;
 * ``convergence``: the sampled loop against the continuous reference;
 * ``notes``: cases 1-3 × {corrected, paper} × {full, no network, no robust law};
 * ``parameters``: the parameter table, generated from :mod:`fiac.core.parameters`;
@@ -103,6 +104,41 @@ def windup_table(stop_time: float = 80.0) -> str:
     return "\n".join(lines)
 
 
+#: The limits |u| <= U of the limits experiment (None: none, as in the paper).
+U_LIMITS = (None, 20.0, 5.0, 1.5)
+
+
+def limits_section(case: int = 3) -> str:
+    """Case ``case`` with u unlimited and limited to |u| <= U: a table and two figures
+    (docs/limits_x2.png, docs/limits_u.png)."""
+    from fiac.plots import control_figure, state_figure
+
+    lines = ["| limit | status | min margin x1 | min margin x2 | max \\|x1 - x_d\\| on [5, 20] s | "
+             "max \\|u\\| | time at the limit | max \\|s0\\| |",
+             "|---|---|---|---|---|---|---|---|"]
+    runs = {}
+    for limit in U_LIMITS:
+        settings = {} if limit is None else {"use_u_limits": True, "u_min": -limit,
+                                             "u_max": limit}
+        label = "none (paper)" if limit is None else f"\\|u\\| <= {limit:g}"
+        result = simulate_sampled({"disturbance_case": case}, settings)
+        runs["no limit" if limit is None else f"|u| <= {limit:g}"] = result
+        row = summary(result)
+        u = result.data["u"]
+        at_limit = 0.0 if limit is None else float(np.mean(np.abs(u) >= limit))
+        where = (f"{result.violation.state} left its {result.violation.edge} band at "
+                 f"{result.violation.time:.2f} s" if result.violation else row["status"])
+        lines.append(f"| {label} | {where} | {_margin(row, 'x1')} | {_margin(row, 'x2')} | "
+                     f"{_number(row['tracking_error'])} | {_number(row['max_abs_u'])} | "
+                     f"{at_limit:.1%} | {_number(float(np.max(np.abs(result.data['s0']))))} |")
+    docs = README.parent / "docs"
+    state_figure(runs, "x2", docs / "limits_x2.png",
+                 f"x2 in case {case} with and without limits on u")
+    control_figure(runs, docs / "limits_u.png", f"u in case {case} with and without limits")
+    return "\n".join(lines) + ("\n\n![x2 of case 3 under the limits](docs/limits_x2.png)\n\n"
+                               "![u of case 3 under the limits](docs/limits_u.png)")
+
+
 def _distance(data: np.ndarray, reference: np.ndarray) -> tuple[float, float]:
     """max and RMS over time of |(x1, x2) - reference| (same time grid)."""
     error = np.hypot(data["x1"] - reference["x1"], data["x2"] - reference["x2"])
@@ -160,13 +196,16 @@ def cases_section() -> str:
             code = cli(["cases", "--output-dir", folder])
         if code:
             raise RuntimeError("fiac cases failed")
-        figure = README.parent / "docs" / "cases_x1.png"
-        figure.parent.mkdir(exist_ok=True)
-        shutil.copyfile(Path(folder) / "x1_cases.png", figure)
+        docs = README.parent / "docs"
+        docs.mkdir(exist_ok=True)
+        for written, shown in (("x1_cases.png", "cases_x1.png"), ("u_cases.png", "cases_u.png")):
+            shutil.copyfile(Path(folder) / written, docs / shown)
     table = "\n".join(line for line in printed.getvalue().splitlines()
                       if not line.startswith("figures:"))
     return (f"```\n$ fiac cases\n{table}\n```\n\n"
-            "![x1 with its bands and x_d in cases 1-3](docs/cases_x1.png)")
+            "![x1 with its band and x_d in cases 1-3, |e1| and the distance to the band]"
+            "(docs/cases_x1.png)\n\n"
+            "![u in cases 1-3: the robust law's chattering in case 3](docs/cases_u.png)")
 
 
 def masters_section() -> str:
@@ -183,6 +222,7 @@ SECTIONS: dict[str, Callable[[], str]] = {
     "signals": signals_table,
     "rbf": rbf_table,
     "windup": windup_table,
+    "limits": limits_section,
     "convergence": convergence_table,
     "notes": notes_table,
 }

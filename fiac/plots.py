@@ -46,7 +46,8 @@ CONTROL_SETTLING = 0.1
 #: The inset of the u panels shows the last this many seconds.
 CONTROL_ZOOM = 0.05
 
-_STYLES = ("-", "--", "-.", ":")
+#: Line styles of the runs (dotted is kept for x2c).
+_STYLES = ("-", "--", "-.", (0, (6, 1.5, 1, 1.5, 1, 1.5)))
 _COLOURS = plt.get_cmap("tab10").colors
 
 Run = SimulationResult | np.ndarray
@@ -62,6 +63,8 @@ def parameter_label(name: str) -> str:
 def save_figure(figure: plt.Figure, path: Path) -> Path:
     """Write ``figure`` as a PNG (folders created) and close it."""
     path.parent.mkdir(parents=True, exist_ok=True)
+    if figure.get_layout_engine() is None:
+        figure.tight_layout()
     # the number of axes travels in the PNG's text chunk, for tools and tests that check it
     figure.savefig(path, dpi=110, metadata={"Axes": str(len(figure.axes))})
     plt.close(figure)
@@ -78,7 +81,7 @@ def _exit(run: Run) -> BandExit | None:
 
 def _style(index: int) -> dict[str, object]:
     """The colour and line style of the index-th run, the same in every panel."""
-    return {"color": _COLOURS[index % len(_COLOURS)], "linestyle": _STYLES[index % 4]}
+    return {"color": _COLOURS[index % len(_COLOURS)], "linestyle": _STYLES[index % len(_STYLES)]}
 
 
 def _exit_text(label: str, found: BandExit) -> str:
@@ -100,8 +103,8 @@ def _state_panel(axes: plt.Axes, runs: Mapping[str, Run], state: str) -> None:
         axes.plot(data["time"], data[state], linewidth=1.4, label=label, zorder=3,
                   **_style(index))
         if state == "x2":  # the virtual control depends on the run: in the run's colour
-            axes.plot(data["time"], clipped_reference(data), linewidth=1.0, zorder=4,
-                      color=_style(index)["color"], linestyle=(0, (1, 1.5)))
+            axes.plot(data["time"], clipped_reference(data), linewidth=0.8, zorder=4,
+                      color=_style(index)["color"], linestyle=(0, (1, 1.5)), alpha=0.8)
     if state == "x2":
         each = " of each run" if len(runs) > 1 else ""
         axes.plot([], [], color="black", linewidth=1.0, linestyle=(0, (1, 1.5)),

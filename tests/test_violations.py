@@ -160,3 +160,44 @@ def test_sweep_row_names_the_violation() -> None:
     assert metrics["status"] == "violation"
     assert (metrics["violation_state"], metrics["violation_edge"]) == ("x2", "lower")
     assert "x2 left its lower band" in metrics["message"]
+
+
+# -- output limits (use_u_limits): u never beyond them, s0 held at them, a band may be left ----
+
+def limited(limit: float, **settings: object) -> dict:
+    return {"use_u_limits": True, "u_min": -limit, "u_max": limit, **settings}
+
+
+def test_u_never_beyond_its_limits_and_s0_held_at_them() -> None:
+    """Case 3 with |u| <= 5: u is at a limit often (the robust law's chattering is clipped),
+    never beyond; with conditional integration s0 keeps its value over every step that
+    starts with u at a limit (the controller's Euler step uses the rates of that instant,
+    one substep per communication step at h = controller_step_max), and without it s0
+    moves there."""
+    result = simulate_sampled({"disturbance_case": 3}, limited(5.0), stop_time=12.0)
+    assert result.status == "ok", result.message
+    u, s0 = result.data["u"], result.data["s0"]
+    assert np.max(np.abs(u)) == 5.0
+    at_limit = np.abs(u[:-1]) == 5.0
+    assert np.count_nonzero(at_limit) > 1000
+    np.testing.assert_array_equal(s0[1:][at_limit], s0[:-1][at_limit])
+    free = simulate_sampled({"disturbance_case": 3},
+                            limited(5.0, use_conditional_integration=False), stop_time=12.0)
+    u, s0 = free.data["u"], free.data["s0"]
+    at_limit = np.abs(u[:-1]) == 5.0
+    assert np.count_nonzero(s0[1:][at_limit] != s0[:-1][at_limit]) > 100
+
+
+def test_a_limit_that_bites_too_hard_is_a_reported_violation(cosim) -> None:
+    """|u| <= 1.5 cannot hold case 3's transient: x2 leaves its lower band, reported as a
+    violation by the FMU master and the in-process loop alike, with u never beyond 1.5."""
+    settings = {"disturbance_case": 3, **limited(1.5)}
+    result = cosim.run(settings, stop_time=2.0)
+    reference = simulate_sampled({"disturbance_case": 3}, limited(1.5), stop_time=2.0)
+    assert result.status == reference.status == "violation"
+    assert result.violation == reference.violation
+    assert (result.violation.state, result.violation.edge) == ("x2", "lower")
+    assert 1.0 < result.violation.time < 1.5
+    assert np.max(np.abs(result.data["u"])) == 1.5
+    unlimited = simulate_sampled({"disturbance_case": 3}, stop_time=2.0)
+    assert unlimited.status == "ok"
