@@ -220,10 +220,9 @@ def _control_panel(axes: plt.Axes, zoom_axes: plt.Axes, data: np.ndarray,
         axes.set_ylim(low - pad, high + pad)
         peak = int(np.argmax(np.abs(u)))
         if not low - pad <= u[peak] <= high + pad:
-            axes.text(0.99, 0.04, f"axis clipped to u after {CONTROL_SETTLING:g} s: u reaches "
-                      f"{u[peak]:.3g} at t = {time[peak]:.3f} s", transform=axes.transAxes,
-                      ha="right", va="bottom", fontsize="small",
-                      bbox={"facecolor": "white", "alpha": 0.85, "edgecolor": "none"})
+            axes.set_title(f"axis clipped to u after {CONTROL_SETTLING:g} s: u reaches "
+                           f"{u[peak]:.3g} at t = {time[peak]:.3f} s", loc="right",
+                           fontsize="small")
     if len(time):
         zoom = time >= time[-1] - CONTROL_ZOOM
         zoom_axes.plot(time[zoom], u[zoom], linewidth=0.8, marker=".", markersize=2.5, **line)

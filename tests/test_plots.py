@@ -126,9 +126,9 @@ def test_control_figure_clips_the_spike_and_says_so(captured, cases, tmp_path) -
         assert high - low < 2 * (later.max() - later.min()) + 1e-2  # not squashed
         peak = float(np.max(np.abs(data["u"])))
         assert peak > max(abs(low), abs(high))  # the spike is off the axis ...
-        texts = [text.get_text() for text in whole.texts]
-        assert any("axis clipped" in text and f"{data['u'][np.argmax(np.abs(data['u']))]:.3g}"
-                   in text for text in texts)  # ... and the axes say so
+        stated = whole.get_title(loc="right")  # ... and the axes say so
+        assert "axis clipped" in stated
+        assert f"{data['u'][np.argmax(np.abs(data['u']))]:.3g}" in stated
         (line,) = zoom.get_lines()
         assert line.get_xdata()[0] >= data["time"][-1] - plots.CONTROL_ZOOM - 1e-12
         assert whole.get_ylabel() == "$u$"
