@@ -26,6 +26,7 @@ from typing import Protocol
 
 from fiac.core.bounds import bands
 from fiac.core.errors import FiacError
+from fiac.core.plant import FIACPlant
 
 #: Equal parts of the failing step that are tried first, in order.
 SCAN_SUBDIVISIONS = 16
@@ -152,7 +153,7 @@ def locate_exit(plant: Plant, t: float, h: float,
 class CorePlant:
     """:class:`Plant` over the core's :class:`fiac.core.plant.FIACPlant` with u held."""
 
-    def __init__(self, plant: object, u: float) -> None:
+    def __init__(self, plant: FIACPlant, u: float) -> None:
         self.plant = plant
         self.u = u
 
