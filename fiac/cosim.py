@@ -29,7 +29,6 @@ import difflib
 import itertools
 import math
 import numbers
-import re
 import shutil
 import tempfile
 import time
@@ -63,7 +62,7 @@ from fiac.simulate import (
     communication_points,
     result_dtype,
 )
-from fiac.violations import BandExit, exit_from_values, locate_exit
+from fiac.violations import VIOLATION_PATTERN, BandExit, locate_exit, logged_exit
 
 #: Where ``python build_fmu.py`` puts the FMUs.
 MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
@@ -74,9 +73,6 @@ DEFAULT_CONTROLLER_FMU = MODELS_DIR / "FIACController.fmu"
 DISCARD, ERROR, FATAL = 2, 3, 4
 STATUS_LABELS = ("OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING")
 
-#: The wrappers' text for a state that reached its band (fiac.core.errors.ConstraintViolation):
-#: the groups are the time, the state, its value and the band's lower and upper bound.
-VIOLATION_PATTERN = re.compile(r"t = (\S+) s: (\w+) = (\S+) has left its band \((\S+), (\S+)\)")
 
 #: Largest value an fmi2Integer (a C int) holds.
 _INT32 = (-(2**31), 2**31 - 1)
@@ -506,9 +502,7 @@ def _failure(instance: _Instance, error: FMICallException, t: float,
     for line in logged:
         found = VIOLATION_PATTERN.search(line)
         if found:
-            when, state, value, lower, upper = found.groups()
-            return message, exit_from_values(logged_violation_time(float(when), end), state,
-                                             float(value), float(lower), float(upper))
+            return message, logged_exit(line, logged_violation_time(float(found.group(1)), end))
     return message, None
 
 

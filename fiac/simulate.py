@@ -30,7 +30,14 @@ from fiac.core.controller import FIACController
 from fiac.core.errors import ConstraintViolation, FiacError
 from fiac.core.parameters import CONTROLLER, PLANT, signals
 from fiac.core.plant import FIACPlant, plant_derivatives
-from fiac.violations import BandExit, CorePlant, exit_from_values, locate_exit, nearest_edge
+from fiac.violations import (
+    BandExit,
+    CorePlant,
+    exit_from_values,
+    locate_exit,
+    logged_exit,
+    nearest_edge,
+)
 
 PLANT_OUTPUTS = tuple(s.name for s in signals(PLANT, "output"))
 CONTROLLER_OUTPUTS = tuple(s.name for s in signals(CONTROLLER, "output"))
@@ -46,7 +53,9 @@ class SimulationResult:
 
     ``status`` is ``ok``, ``violation`` (a state reached its band: ``violation`` says which
     state, which edge and when, ``violation_time`` is its time) or ``error`` (any other
-    fault); the data recorded up to the stop are kept in every case.
+    fault); the data recorded up to the stop are kept in every case. A violation that only
+    a message reports (engines that step the FMUs themselves and classify by the FMUs' log)
+    gets its ``violation`` from that message.
     """
 
     data: np.ndarray
@@ -56,6 +65,10 @@ class SimulationResult:
     wall_time: float = 0.0
     messages: list[str] = field(default_factory=list)
     violation: BandExit | None = None
+
+    def __post_init__(self) -> None:
+        if self.status == "violation" and self.violation is None:
+            self.violation = logged_exit(self.message, self.violation_time)
 
     @property
     def ok(self) -> bool:

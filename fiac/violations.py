@@ -20,6 +20,7 @@ FMU through fmpy (:mod:`fiac.cosim`) and the core's plant in-process (:mod:`fiac
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Protocol
@@ -32,6 +33,10 @@ from fiac.core.plant import FIACPlant
 SCAN_SUBDIVISIONS = 16
 #: The bisection stops when the exit is known to within this many seconds.
 TIME_TOLERANCE = 1e-9
+
+#: The core's text for a state at or beyond its band (fiac.core.errors.ConstraintViolation),
+#: as an FMU logs it: the groups are the time, the state, its value and the band's bounds.
+VIOLATION_PATTERN = re.compile(r"t = (\S+) s: (\w+) = (\S+) has left its band \((\S+), (\S+)\)")
 
 #: The states that have bands, with the fields of :class:`fiac.core.bounds.Bands`.
 BANDED_STATES = {"x1": ("b1_lower", "b1_upper"), "x2": ("b2_lower", "b2_upper")}
@@ -88,6 +93,17 @@ def exit_from_values(t: float, state: str, value: float, lower: float,
     controller's ConstraintViolation); the edge is the one the value is nearer to."""
     edge = "upper" if abs(value - upper) <= abs(value - lower) else "lower"
     return BandExit(t, state, edge, value, lower, upper)
+
+
+def logged_exit(text: str, time: float | None = None) -> BandExit | None:
+    """The band exit that a component's message ``text`` reports (the first one), at
+    ``time`` if given (else the logged time, 6 digits), or None."""
+    found = VIOLATION_PATTERN.search(text)
+    if found is None:
+        return None
+    when, state, value, lower, upper = found.groups()
+    return exit_from_values(float(when) if time is None else time, state, float(value),
+                            float(lower), float(upper))
 
 
 class Plant(Protocol):

@@ -201,3 +201,20 @@ def test_a_limit_that_bites_too_hard_is_a_reported_violation(cosim) -> None:
     assert np.max(np.abs(result.data["u"])) == 1.5
     unlimited = simulate_sampled({"disturbance_case": 3}, stop_time=2.0)
     assert unlimited.status == "ok"
+
+
+def test_engines_that_step_the_fmus_themselves_name_the_logged_violation(ssp_path) -> None:
+    """fmpy's SSP master cannot take the plant back, so the violation is the one the
+    controller FMU logged: still with its state and edge (paper formulation, case 3)."""
+    from fiac.engines import engine
+
+    run = engine("fmpy-ssp", ssp_path.parent)
+    try:
+        result = run({"disturbance_case": 3, "formulation": 1}, stop_time=5.0, step_size=1e-3)
+    finally:
+        run.close()
+    assert result.status == "violation", result.message
+    assert result.violation is not None
+    assert (result.violation.state, result.violation.edge) == ("x2", "lower")
+    assert result.violation.time == result.violation_time
+    assert 4.0 < result.violation_time < 4.5
