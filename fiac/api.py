@@ -43,6 +43,7 @@ from fiac.validation import (
     require_extra,
     show,
 )
+from fiac.violations import BandExit
 
 if TYPE_CHECKING:
     from fiac.sweep import SweepResult, SweepSpec
@@ -71,7 +72,8 @@ class Result:
     every ``output_interval`` of the run (every communication step by default) and always the
     last point reached. ``summary`` is the row the tables report (:func:`fiac.analysis.summary`,
     computed from every communication step). ``status`` is ``ok``, ``violation`` (a state
-    reached its band at ``violation_time``) or ``error``; ``message`` says why a run stopped.
+    reached its band at ``violation_time``; ``violation`` says which state, which edge and
+    when) or ``error``; ``message`` says why a run stopped.
     ``parameters`` are the FMU parameters given (checked and typed), ``messages`` the FMUs'
     log lines.
     """
@@ -84,6 +86,7 @@ class Result:
     wall_time: float
     parameters: dict[str, Value]
     messages: list[str] = field(default_factory=list, repr=False)
+    violation: BandExit | None = None
 
     def __getitem__(self, name: str) -> np.ndarray:
         """The signal ``name`` (or ``time``) over time."""
@@ -211,7 +214,8 @@ class Runner:
         raw: SimulationResult = self._engine(given, stop_time=stop_time, step_size=step_size,
                                              progress=progress)
         return Result(decimated(raw.data, stride), summarise(raw), raw.status, raw.message,
-                      raw.violation_time, raw.wall_time, given, list(raw.messages))
+                      raw.violation_time, raw.wall_time, given, list(raw.messages),
+                      raw.violation)
 
 
 def simulate(case: int | None = None, formulation: str | int | None = None,

@@ -64,7 +64,8 @@ TABLE_HEAD = 10
 #: keys of :func:`fiac.analysis.summary` (the first ones are the issue's), ``min_margin`` and
 #: the run's message. Name -> pyarrow type name.
 METRIC_COLUMNS: dict[str, str] = {
-    "status": "string", "violation_time": "float64", "margin_x1": "float64",
+    "status": "string", "violation_time": "float64", "violation_state": "string",
+    "violation_edge": "string", "margin_x1": "float64",
     "margin_x2": "float64", "min_margin": "float64", "tracking_error": "float64",
     "max_abs_u": "float64", "wall_time": "float64", "final_error": "float64",
     "u_sign_changes": "int64", "epsv_hat": "float64", "vartheta_hat": "float64",
@@ -720,7 +721,7 @@ def heatmap(spec: SweepSpec, rows: Sequence[Mapping[str, object]], path: Path) -
     """
     from matplotlib.patches import Patch, Rectangle
 
-    from fiac.plots import plt, save_figure
+    from fiac.plots import parameter_label, plt, save_figure
 
     xname, yname = plot_axes(spec)
     nx, ny = len(spec.grid[xname]), len(spec.grid[yname])
@@ -748,8 +749,8 @@ def heatmap(spec: SweepSpec, rows: Sequence[Mapping[str, object]], path: Path) -
         ticks = range(0, len(values), max(1, math.ceil(len(values) / 10)))
         set_ticks(list(ticks))
         set_labels([_short(values[k]) for k in ticks])
-    axes.set_xlabel(xname)
-    axes.set_ylabel(yname)
+    axes.set_xlabel(parameter_label(xname))
+    axes.set_ylabel(parameter_label(yname))
     counts = {status: sum(row["status"] == status for row in rows) for status in marks}
     axes.set_title(f"{len(rows)} runs of {spec.stop_time:g} s: {counts['violation']} "
                    f"violations, {counts['error']} errors")
