@@ -227,7 +227,7 @@ def test_cases_exits_1_when_a_case_leaves_its_band(models: str, tmp_path: Path, 
                  "--output-dir", str(tmp_path), "--output-interval", "0.01"])
     assert code == 1
     captured = capsys.readouterr()
-    assert "case 3" in captured.out and "left 4." in captured.out
+    assert "case 3" in captured.out and "x2 left lower 4." in captured.out
     line = one_error_line(captured.err)
     assert "case 3" in line and "stopped early" in line
     for name in ("x1_cases.png", "x2_cases.png", "adaptive_parameters.png", "r_zeta.png"):
