@@ -256,6 +256,25 @@ def run_fmpy(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess
                           cwd=cwd)
 
 
+def python_slave(instance_name: str) -> object:
+    """The Python object behind the FMU instance named ``instance_name`` (the one live object
+    of a class derived from a pythonfmu Fmi2Slave with that instance name)."""
+    import gc
+
+    slaves = [o for o in gc.get_objects()
+              if any(c.__name__ == "Fmi2Slave" for c in type(o).__mro__[1:])
+              and o.instance_name == instance_name]
+    assert len(slaves) == 1, slaves
+    return slaves[0]
+
+
+def fmu_module(slave: object, name: str) -> object:
+    """The module ``name`` (e.g. ``"pythonfmu.enums"``) of the FMU that ``slave`` belongs to:
+    each FMU imports its own copy under its private package (fmu_src/python/slave_module.py)."""
+    package = type(slave).__module__.split(".")[0]
+    return sys.modules[f"{package}.{name}"]
+
+
 def all_finite(values: Iterable[float]) -> bool:
     """True if every value is finite."""
     return all(math.isfinite(v) for v in values)
@@ -307,6 +326,8 @@ def harness() -> object:
         closed_loop = staticmethod(closed_loop)
         core_closed_loop = staticmethod(core_closed_loop)
         all_finite = staticmethod(all_finite)
+        python_slave = staticmethod(python_slave)
+        fmu_module = staticmethod(fmu_module)
         run_fmpy = staticmethod(run_fmpy)
         FATAL = FATAL
         DISCARD = DISCARD

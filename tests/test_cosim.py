@@ -338,20 +338,15 @@ def test_six_failing_runs_leave_the_process_alive(fmu_paths) -> None:
     assert lines[6:] == ["good run: ok True", "closed"], done.stdout + done.stderr
 
 
-def test_log_messages_with_percent_signs_arrive_unchanged(fmu_paths) -> None:
+def test_log_messages_with_percent_signs_arrive_unchanged(fmu_paths, harness) -> None:
     """pythonfmu passes each message as a printf format; the master's logger (no fmpy proxy)
     receives the wrapper's doubled '%' and undoes it."""
-    import gc
-
-    import fiac_fmi  # importable once an FMU is loaded (its resources are on sys.path)
-
     with CoSimulation(plant_fmu=fmu_paths["plant"],
                       controller_fmu=fmu_paths["controller"]) as sim:
         assert sim.run(stop_time=0.01).ok  # a first run: no reset, one Python object
         plant = sim._instances["plant"]
-        slaves = [o for o in gc.get_objects() if isinstance(o, fiac_fmi.FiacSlave)
-                  and o.instance_name == plant.name]
-        assert len(slaves) == 1
-        slaves[0].log("100% %s %d %n", fiac_fmi.Fmi2Status.warning)
+        slave = harness.python_slave(plant.name)
+        status = harness.fmu_module(slave, "pythonfmu.enums").Fmi2Status
+        slave.log("100% %s %d %n", status.warning)
         plant.slave.getReal([0])  # the queue is flushed after a call
         assert plant.log[-1][1:] == (1, f"FIACPlant {plant.name}: 100% %s %d %n")

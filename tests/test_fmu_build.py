@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import re
+import shutil
 import subprocess
 import sys
+import textwrap
 import zipfile
 from pathlib import Path
 from xml.etree import ElementTree as ET
@@ -109,6 +112,10 @@ def test_experiment_and_capabilities(fmu_paths: dict[str, Path], fmu: str) -> No
         ("0.0", "20.0", "0.001")
     cosimulation = description.coSimulation
     assert cosimulation.canGetAndSetFMUstate and cosimulation.canSerializeFMUstate
+    # The FMU carries its model code and needs only a Python runtime: no execution tool
+    # (FMI Library hosts such as PyFMI refuse FMUs that need one).
+    assert cosimulation.needsExecutionTool is False
+    assert _xml(fmu_paths[fmu]).find("CoSimulation").get("needsExecutionTool") == "false"
     assert cosimulation.canHandleVariableCommunicationStepSize
     assert cosimulation.modelIdentifier == build_fmu.SCRIPTS[fmu].stem
     root = _xml(fmu_paths[fmu])
@@ -117,38 +124,82 @@ def test_experiment_and_capabilities(fmu_paths: dict[str, Path], fmu: str) -> No
 
 
 @pytest.mark.parametrize("fmu", FMUS)
-def test_resources_hold_the_standard_library_core(fmu_paths: dict[str, Path], fmu: str) -> None:
+def test_resources_hold_the_core_the_wrappers_and_the_runtime(fmu_paths: dict[str, Path],
+                                                              fmu: str) -> None:
+    """resources/: fiac/core/ copied whole as core/, the wrapper and fiac_fmi.py, pythonfmu's
+    runtime as installed, and the slave module under a name with the digest of the rest."""
+    import pythonfmu
+
     script = build_fmu.SCRIPTS[fmu]
+    runtime = Path(pythonfmu.__file__).parent
     with zipfile.ZipFile(fmu_paths[fmu]) as archive:
         names = set(archive.namelist())
-        shipped = {n.split("/")[-1][:-3] for n in names
-                   if n.startswith("resources/fiac/core/")}
-        assert shipped == set(build_fmu.SHIPPED_MODULES)
-        for module in build_fmu.SHIPPED_MODULES:
-            repo = (build_fmu.PACKAGE_DIR / f"{module}.py").read_bytes()
-            assert archive.read(f"resources/fiac/core/{module}.py") == repo
+        slave_module = archive.read("resources/slavemodule.txt").decode()
+        expected = {
+            "modelDescription.xml", "resources/slavemodule.txt", f"resources/{slave_module}.py",
+            f"resources/{script.name}", "resources/fiac_fmi.py",
+            *(f"resources/core/{p.name}" for p in build_fmu.PACKAGE_DIR.glob("*.py")),
+            *(f"resources/pythonfmu/{p.name}" for p in runtime.glob("*.py")),
+            f"binaries/linux64/{script.stem}.so", f"binaries/win64/{script.stem}.dll"}
+        assert names == expected
+        for path in build_fmu.PACKAGE_DIR.glob("*.py"):
+            assert archive.read(f"resources/core/{path.name}") == path.read_bytes()
+        for path in runtime.glob("*.py"):
+            assert archive.read(f"resources/pythonfmu/{path.name}") == path.read_bytes()
         assert archive.read(f"resources/{script.name}") == script.read_bytes()
         assert archive.read("resources/fiac_fmi.py") == build_fmu.SHARED_MODULE.read_bytes()
-        assert archive.read("resources/slavemodule.txt").decode() == script.stem
-        assert f"binaries/linux64/{script.stem}.so" in names
-        assert not any("__pycache__" in n for n in names)
+        assert archive.read(f"resources/{slave_module}.py") == \
+            build_fmu.SLAVE_MODULE.read_bytes()
+        so = runtime / "resources" / "binaries" / "linux64" / "libpythonfmu-export.so"
+        assert archive.read(f"binaries/linux64/{script.stem}.so") == so.read_bytes()
+
+
+def test_slave_module_names_are_private_and_versioned(fmus: dict, tmp_path: Path) -> None:
+    """The slave module is named <model>_<digest of resources/>: the two FMUs differ, a build
+    of unchanged sources keeps the name, and a change of any shipped file changes it."""
+    names = {}
+    for fmu, built in fmus.items():
+        resources = Path(built.directory, "resources")
+        name = (resources / "slavemodule.txt").read_text()
+        assert re.fullmatch(rf"{build_fmu.SCRIPTS[fmu].stem}_[0-9a-f]{{12}}", name), name
+        names[fmu] = name
+        staged = tmp_path / fmu / "resources"
+        assert build_fmu.stage_resources(fmu, staged) == name
+        changed = tmp_path / f"{fmu}_changed"
+        shutil.copytree(staged, changed)
+        (changed / "slavemodule.txt").unlink()
+        (changed / f"{name}.py").rename(changed / build_fmu.SLAVE_MODULE.name)
+        digest = name.rpartition("_")[2]
+        assert build_fmu.content_digest(changed) == digest
+        with (changed / "core" / "plant.py").open("a") as file:
+            file.write("\n")
+        assert build_fmu.content_digest(changed) != digest
+    assert names["plant"] != names["controller"]
 
 
 def test_shipped_code_imports_nothing_outside_the_fmu(fmus: dict) -> None:
-    """Import both wrappers from the extracted resources with no site-packages at all."""
-    code = (
-        "import sys\n"
-        "for d in sys.argv[1:]:\n"
-        "    sys.path.insert(0, d)\n"
-        "import FIACController, FIACPlant, fiac, fiac.core.controller, fiac.core.plant\n"
-        "assert all(m.__file__.startswith(tuple(sys.argv[1:])) for m in "
-        "(FIACController, FIACPlant, fiac, fiac.core.controller, fiac.core.plant)), "
-        "'not from resources'\n"
-        "bad = {'numpy', 'scipy', 'fmpy', 'matplotlib'} & set(sys.modules)\n"
-        "assert not bad, bad\n"
-        "FIACController.FIACController(instance_name='a', resources=sys.argv[1])\n"
-        "FIACPlant.FIACPlant(instance_name='b', resources=sys.argv[2])\n"
-    )
+    """Load both FMUs' classes the way the binary does, in an isolated interpreter without
+    site-packages: every module they import comes from their own resources/ or the standard
+    library."""
+    code = textwrap.dedent("""
+        import importlib.util, sys, sysconfig
+        stdlib = sysconfig.get_paths()["stdlib"]
+        before = set(sys.modules)
+        for resources in sys.argv[1:]:
+            name = open(resources + "/slavemodule.txt").read()
+            spec = importlib.util.spec_from_file_location(name, f"{resources}/{name}.py")
+            module = importlib.util.module_from_spec(spec)
+            spec.loader.exec_module(module)
+            module.slave_class(instance_name="a", resources=resources)
+        for name in set(sys.modules) - before:
+            path = getattr(sys.modules[name], "__file__", None) or ""
+            owner = [r for r in sys.argv[1:] if path.startswith(r + "/")]
+            assert path.startswith(stdlib) or not path or owner, (name, path)
+            if owner:
+                assert name.startswith(open(owner[0] + "/slavemodule.txt").read()), name
+        bad = {"numpy", "scipy", "fmpy", "fiac", "pythonfmu", "fiac_fmi", "core"} & set(sys.modules)
+        assert not bad, bad
+    """)
     resources = [str(Path(fmus[f].directory, "resources")) for f in ("controller", "plant")]
     result = subprocess.run([sys.executable, "-I", "-S", "-c", code, *resources],
                             capture_output=True, text=True, timeout=60)
@@ -156,30 +207,41 @@ def test_shipped_code_imports_nothing_outside_the_fmu(fmus: dict) -> None:
 
 
 def test_check_imports_rejects_non_standard_imports(tmp_path: Path) -> None:
-    package = tmp_path / "fiac" / "core"
-    package.mkdir(parents=True)
-    for module in (*build_fmu.SHIPPED_MODULES, "cli", "simulate"):
-        (package / f"{module}.py").write_text("")
-    source = tmp_path / "module.py"
+    core = tmp_path / "core"
+    core.mkdir()
+    (core / "__init__.py").write_text("__version__ = '1'\nfrom .plant import PLANT\n")
+    for module in ("errors", "parameters", "plant", "controller"):
+        (core / f"{module}.py").write_text("PLANT = 'plant'\n")
+    (tmp_path / "fiac_fmi.py").write_text("")
+    (tmp_path / "pythonfmu").mkdir()
+    (tmp_path / "pythonfmu" / "__init__.py").write_text("Fmi2Slave = object\n")
 
-    def check(text: str, allowed: tuple[str, ...] = ()) -> None:
-        source.write_text(text)
-        build_fmu.check_imports(source, allowed, package_dir=package)
+    def check(text: str, where: Path = core) -> None:
+        path = where / "module.py"
+        path.write_text(text)
+        build_fmu.check_imports(path)
 
     check("import math, os.path\nfrom collections.abc import Mapping\nfrom . import errors\n"
-          "from .parameters import PLANT\nimport fiac.core.controller\n"
-          "from fiac.core import __version__, plant\n")
+          "from .parameters import PLANT\nfrom . import __version__, plant\n")
+    check("from . import fiac_fmi\nfrom .core import controller\nfrom .core import __version__\n"
+          "from .core.plant import PLANT\nfrom .pythonfmu import Fmi2Slave\n", tmp_path)
     for text in ("import numpy as np\n", "from scipy.integrate import solve_ivp\n",
-                 "from fiac.core import simulate\n", "import fiac.cli\n",
-                 "from .cli import main\n", "from fiac import simulate\n",
-                 "from . import simulate\n", "import fmpy\n", "import pythonfmu\n"):
+                 "import fiac.core.controller\n", "from fiac.core import plant\n",
+                 "import fiac.cli\n", "from .cli import main\n", "from . import simulate\n",
+                 "from .plant import simulate\n", "from .. import fiac_fmi\n",
+                 "import fmpy\n", "import pythonfmu\n", "import fiac_fmi\n"):
         with pytest.raises(build_fmu.BuildError, match="not shipped"):
             check(text)
-    check("import pythonfmu\nimport fiac_fmi\n", tuple(build_fmu.WRAPPER_PACKAGES))
+    for text in ("from pythonfmu import Fmi2Slave\n", "from .core import simulate\n",
+                 "from .pythonfmu import Real\n", "import core\n"):
+        with pytest.raises(build_fmu.BuildError, match="not shipped"):
+            check(text, tmp_path)
 
 
-def test_every_shipped_module_is_standard_library_only() -> None:
-    assert [p.stem for p in build_fmu.shipped_files()] == list(build_fmu.SHIPPED_MODULES)
+def test_every_core_module_is_standard_library_only() -> None:
+    """core_files() checks each module of fiac/core/ (the whole folder goes into the FMUs)."""
+    assert {p.name for p in build_fmu.core_files()} >= {"__init__.py", "controller.py",
+                                                         "plant.py", "parameters.py"}
 
 
 def test_base_units() -> None:

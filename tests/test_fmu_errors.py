@@ -108,17 +108,11 @@ def test_step_before_initialization_is_discarded(new_instance, harness) -> None:
     assert "before a successful initialisation" in plant.log.text(3)
 
 
-def test_log_messages_with_percent_signs_reach_the_host(new_instance) -> None:
+def test_log_messages_with_percent_signs_reach_the_host(new_instance, harness) -> None:
     """pythonfmu hands messages to the logger as a printf format: '%' must be escaped."""
-    import gc
-
-    import fiac_fmi
-
     instance = new_instance("plant")
-    slaves = [o for o in gc.get_objects() if isinstance(o, fiac_fmi.FiacSlave)
-              and o.instance_name == instance.slave.instanceName]
-    assert len(slaves) == 1
-    slaves[0].log("100% %s %d %n", fiac_fmi.Fmi2Status.warning)
+    slave = harness.python_slave(instance.slave.instanceName)
+    slave.log("100% %s %d %n", harness.fmu_module(slave, "pythonfmu.enums").Fmi2Status.warning)
     instance.slave.setupExperiment(startTime=0.0)  # the queue is flushed after a call
     assert instance.log.messages[-1][::2] == (1, f"{instance.log.prefix}100% %s %d %n")
 

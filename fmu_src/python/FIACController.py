@@ -1,16 +1,16 @@
 """FMI 2.0 co-simulation FMU of the FIAC controller: inputs x1, x2; output u and monitoring.
 
-A thin wrapper: the control law is :class:`fiac.core.controller.FIACController`; the FMI variables,
-error handling and FMU state come from :mod:`fiac_fmi`. Only one class is defined here (the
-pythonfmu loader picks the Fmi2Slave subclass of this module).
+A thin wrapper: the control law is :class:`core.controller.FIACController`; the FMI variables,
+error handling and FMU state come from :mod:`fiac_fmi`. Inside the FMU this is the submodule
+``FIACController`` of the FMU's private package (see ``slave_module.py``), which is why every import
+here is relative.
 """
 
 from __future__ import annotations
 
-import fiac_fmi
-
-import fiac.core.controller
-from fiac.core.parameters import CONTROLLER
+from . import fiac_fmi
+from .core import controller
+from .core.parameters import CONTROLLER
 
 
 class FIACController(fiac_fmi.FiacSlave):
@@ -22,6 +22,6 @@ class FIACController(fiac_fmi.FiacSlave):
     direct_feedthrough = True
 
     @staticmethod
-    def _make_core(values: dict[str, object]) -> fiac.core.controller.FIACController:
+    def _make_core(values: dict[str, object]) -> controller.FIACController:
         """The controller core for the resolved parameter ``values``."""
-        return fiac.core.controller.FIACController(values)
+        return controller.FIACController(values)

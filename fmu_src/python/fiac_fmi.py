@@ -19,7 +19,9 @@ The wrappers therefore:
   outputs keep their last valid values (never NaN).
 
 This file is copied unchanged into both FMUs; the two scripts ``FIACController.py`` and
-``FIACPlant.py`` only name their core.
+``FIACPlant.py`` only name their core. Every import is relative: inside an FMU this is a module of
+the FMU's private package (``slave_module.py``), beside its copies of the core (``core/``) and of
+pythonfmu's runtime (``pythonfmu/``), and uses nothing else but the standard library.
 """
 
 from __future__ import annotations
@@ -27,12 +29,11 @@ from __future__ import annotations
 import traceback
 from typing import Any, ClassVar
 
-from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
-from pythonfmu.enums import Fmi2Status
-
-from fiac.core import __version__
-from fiac.core.errors import FiacError, ParameterError
-from fiac.core.parameters import BY_NAME, Parameter, Signal, Value, for_fmu, resolve, signals
+from .core import __version__
+from .core.errors import FiacError, ParameterError
+from .core.parameters import BY_NAME, Parameter, Signal, Value, for_fmu, resolve, signals
+from .pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
+from .pythonfmu.enums import Fmi2Status
 
 #: Tag of the FMU state dictionaries (checked when a state is restored or deserialized).
 STATE_FORMAT = "fiac-fmu-state/1"
@@ -103,18 +104,17 @@ class FiacSlave(Fmi2Slave):
         super().log(text.replace("%", "%%"), status, category, debug)
 
     # ----------------------------------------------------------------------------------------
-    # The one thing a subclass provides.
+    # What a subclass provides.
 
     @staticmethod
     def _make_core(values: dict[str, Value]) -> Any:
-        """A new core object for the (already resolved) parameter ``values``.
-
-        A method, not a class attribute holding the core class: with such an attribute
-        (whose class has the FMU's name) pythonfmu 0.7's class lookup fails after a fatal
-        initialisation ("module has no attribute ''") and the next fmi2Instantiate crashes
-        the host (measured).
-        """
+        """A new core object for the (already resolved) parameter ``values``."""
         raise NotImplementedError
+
+    def _initialization_warnings(self, values: dict[str, Value]) -> list[str]:
+        """Messages logged as warnings once initialisation with ``values`` has succeeded
+        (settings that are valid but have no effect); none by default."""
+        return []
 
     # ----------------------------------------------------------------------------------------
     # Variables.
@@ -192,6 +192,8 @@ class FiacSlave(Fmi2Slave):
             self._log_error("initialisation failed", error, Fmi2Status.error)
             raise
         self._mode = STEPPING
+        for message in self._initialization_warnings(self._parameters):
+            self.log(message, Fmi2Status.warning)
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         """Advance the core over [current_time, current_time + step_size].
