@@ -108,6 +108,35 @@ def test_step_before_initialization_is_discarded(new_instance, harness) -> None:
     assert "before a successful initialisation" in plant.log.text(3)
 
 
+WARNING = 1
+
+
+@pytest.mark.parametrize("case", [1, 2, 3])
+def test_table_2_case_warns_about_ignored_custom_disturbance_settings(new_instance, harness,
+                                                                       case: int) -> None:
+    """Cases 1-3 take amplitudes and frequencies from Table 2: custom values that differ from
+    their defaults have no effect, which the plant says at the end of initialisation."""
+    plant = new_instance("plant")
+    default = BY_NAME["d2_frequency"].default  # set, but to its default: not reported
+    plant.start(disturbance_case=case, d1_amplitude=0.5, d2_frequency=default)
+    assert plant.log.text(WARNING).splitlines() == [
+        f"{plant.log.prefix}d1_amplitude = 0.5 is ignored: disturbance_case = {case} uses the "
+        "amplitudes and frequencies of Table 2; disturbance_case = 0 would use it"]
+    two = new_instance("plant")
+    two.start(disturbance_case=case, d1_amplitude=0.5, df_amplitude=0.25)
+    assert "d1_amplitude = 0.5, df_amplitude = 0.25 are ignored" in two.log.text(WARNING)
+    assert "would use them" in two.log.text(WARNING)
+    assert plant.step(0.0, H) == 0  # a warning, nothing more
+
+
+@pytest.mark.parametrize(("case", "values"), [(0, {"d1_amplitude": 0.5}), (3, {}),
+                                               (2, {"B": 3.0})])
+def test_no_warning_when_nothing_is_ignored(new_instance, case: int, values: dict) -> None:
+    plant = new_instance("plant")
+    plant.start(disturbance_case=case, **values)
+    assert plant.log.text(WARNING) == ""
+
+
 def test_log_messages_with_percent_signs_reach_the_host(new_instance, harness) -> None:
     """pythonfmu hands messages to the logger as a printf format: '%' must be escaped."""
     instance = new_instance("plant")
