@@ -104,8 +104,7 @@ def _module_files(module_names: set[str]) -> dict[str, str | None]:
 def audit() -> list[dict[str, object]]:
     """For each live Python slave object of an FMU: its instance name, its ``resources``
     folder and the file of every module it uses: the modules of its class and of its core
-    object's class with all their bases, every module of its private package, and the slave
-    module pythonfmu imported (its namespaces are kept by the package, see slave_module.py)."""
+    object's class with all their bases, and every module of its private package."""
     slaves = [o for o in gc.get_objects()
               if any(c.__name__ == "Fmi2Slave" for c in type(o).__mro__[1:])]
     report = []
@@ -114,13 +113,8 @@ def audit() -> list[dict[str, object]]:
         names = {c.__module__ for c in classes if c.__module__ not in ("builtins", "abc")}
         package = type(slave).__module__.split(".")[0]
         names.update(n for n in sys.modules if n == package or n.startswith(f"{package}."))
-        modules = _module_files(names)
-        namespaces = getattr(sys.modules.get(package), "_slave_module_namespaces", [])
-        for number, namespace in enumerate(namespaces):
-            modules[f"{namespace['__name__']} (slave module, run {number})"] = \
-                namespace["__file__"]
         report.append({"instance": slave.instance_name, "resources": slave.resources,
-                       "modules": modules})
+                       "modules": _module_files(names)})
     return report
 
 

@@ -4,8 +4,7 @@ The scenarios run in processes of their own (tests/fmu_host.py), most of them in
 that has nothing but fmpy, so that neither fiac nor pythonfmu is importable from the host. The
 results are compared with the working tree's core run here, in this process: the same code, so
 the numbers must be identical. Which module files an FMU instance uses is read from its Python
-slave object (its class and its core's class with all their bases, its private package, and
-the slave module pythonfmu imported).
+slave object (its class and its core's class with all their bases, and its private package).
 """
 
 from __future__ import annotations
@@ -16,6 +15,7 @@ import os
 import subprocess
 import sys
 import textwrap
+import zipfile
 from pathlib import Path
 
 import fmpy
@@ -93,8 +93,7 @@ def assert_own_modules(report: dict) -> None:
         assert len(entry["modules"]) > 10, entry
         for name, path in entry["modules"].items():
             assert path and Path(path).is_relative_to(resources), (entry["instance"], name, path)
-        by_folder.setdefault(resources, set()).update(
-            n for n in entry["modules"] if "(slave module" not in n)
+        by_folder.setdefault(resources, set()).update(entry["modules"])
     folders = list(by_folder)
     for i, first in enumerate(folders):
         for second in folders[i + 1:]:
@@ -209,3 +208,22 @@ def test_a_change_in_the_shipped_copy_shows_and_the_working_tree_does_not(
         assert fiac.__version__ != "0.0-edited"
     finally:
         instance.free()
+
+
+def test_packages_of_deleted_folders_do_not_accumulate(fmu_paths: dict[str, Path]) -> None:
+    """fmpy.simulate_fmu extracts every run into a new folder and deletes it afterwards; the
+    copies loaded from deleted folders are dropped when the next one is loaded."""
+    with zipfile.ZipFile(fmu_paths["plant"]) as archive:
+        slave_module = archive.read("resources/slavemodule.txt").decode()
+    finders_before = set(sys.path_importer_cache)
+    for _ in range(3):
+        result = fmpy.simulate_fmu(str(fmu_paths["plant"]), stop_time=0.01,
+                                   output_interval=fmu_host.STEP)
+        assert len(result) == 11
+    folders = [next(iter(module.__path__)) for name, module in sys.modules.items()
+               if name.startswith(f"{slave_module}_") and "." not in name]
+    gone = [folder for folder in folders if not os.path.isdir(folder)]
+    assert len(gone) == 1  # the last run's, dropped when the next folder is loaded
+    stale_finders = [p for p in set(sys.path_importer_cache) - finders_before
+                     if not os.path.isdir(p)]
+    assert stale_finders and all(p.startswith(gone[0]) for p in stale_finders)

@@ -17,16 +17,26 @@ What pythonfmu 0.7's binary does at each fmi2Instantiate, and what this file doe
   imports the file of its own folder), and the ``sys.path`` entry is removed at once (the host's
   own imports must not find the FMU's packages).
 * It then executes this file's text a second time in the module's namespace, with a separate
-  dictionary for the local names, looks there for the one class derived from a class named
-  Fmi2Slave (the name :data:`slave_class` is bound to) and takes that name from the module.
-  Nothing else at the top level may be such a class, and nothing here may raise.
-* That lookup releases one reference to the module's namespace that it does not own (a
-  ``Py_DECREF`` of the borrowed ``PyModule_GetDict``); once the count reaches zero the namespace
-  is freed while still in use, and the host's heap is corrupted later. Each execution of this
-  file therefore leaves one reference to its namespace in the private package
-  (:data:`NAMESPACES`), which outlives every instance: two per instantiation, one released.
+  dictionary for the local names, looks there for a class derived from a class named Fmi2Slave
+  and takes the class of that name from the module: :data:`slave_class`, the FMU's own class,
+  bound when the module was imported. Nothing here may raise.
+* That lookup keeps every class it inspects alive for good (it leaks a list of each one's
+  bases), and with it all the FMU's modules, one copy per folder: so the second execution binds
+  ``slave_class`` to an empty stand-in derived from a class named Fmi2Slave (one per folder),
+  which is all the lookup needs to see.
+* After the lookup it releases a reference to the module's namespace that it does not own (a
+  ``Py_DECREF`` of the borrowed ``PyModule_GetDict``), so the count falls one below the
+  references held (measured: it reached zero at the first instantiation while a function of
+  this module still held the namespace; a module kept in ``sys.modules`` would be left with a
+  freed namespace). The second execution therefore adds that one reference.
+
+Packages of folders that no longer exist are dropped from ``sys.modules`` (and their folders'
+finders from ``sys.path_importer_cache``) when the next folder is loaded: hosts such as
+``fmpy.simulate_fmu`` extract every run into a new folder. Instances still alive keep the code
+they use.
 """
 
+import ctypes
 import hashlib
 import importlib
 import importlib.machinery
@@ -34,17 +44,27 @@ import importlib.util
 import os
 import sys
 
-#: Attribute of the private package holding the namespaces this file ran in (see above).
-NAMESPACES = "_slave_module_namespaces"
+
+def drop_deleted_folders(slave_module: str) -> None:
+    """Remove the private packages of ``slave_module`` whose folder no longer exists, with
+    their submodules, from ``sys.modules`` and their finders from ``sys.path_importer_cache``."""
+    deleted = {name: next(iter(module.__path__)) for name, module in sys.modules.items()
+               if name.startswith(f"{slave_module}_") and "." not in name
+               and not os.path.isdir(next(iter(module.__path__)))}
+    for name in [n for n in sys.modules if n.split(".")[0] in deleted]:
+        del sys.modules[name]
+    for folder in deleted.values():
+        for path in [p for p in sys.path_importer_cache if p.startswith(folder)]:
+            del sys.path_importer_cache[path]
 
 
 def private_package(resources: str, slave_module: str) -> object:
     """The FMU's code in the folder ``resources`` as a package of its own (created once per
     folder): its name is ``slave_module`` and a digest of the folder's path."""
-    digest = hashlib.sha256(os.fsencode(resources)).hexdigest()[:12]
-    name = f"{slave_module}_{digest}"
+    name = f"{slave_module}_{hashlib.sha256(os.fsencode(resources)).hexdigest()[:12]}"
     package = sys.modules.get(name)
     if package is None:
+        drop_deleted_folders(slave_module)
         spec = importlib.machinery.ModuleSpec(name, None, is_package=True)
         spec.submodule_search_locations = [resources]
         package = importlib.util.module_from_spec(spec)
@@ -52,12 +72,15 @@ def private_package(resources: str, slave_module: str) -> object:
     return package
 
 
-_resources = os.path.dirname(os.path.abspath(__file__))
-_model = __name__.rpartition("_")[0]
-_package = private_package(_resources, __name__)
-slave_class = getattr(importlib.import_module(f"{_package.__name__}.{_model}"), _model)
-_package.__dict__.setdefault(NAMESPACES, []).append(globals())
-if sys.path and os.path.normpath(sys.path[0]) == _resources:
-    del sys.path[0]
-if locals() is not globals():  # the binary's second execution: its class lookup
+if locals() is globals():  # the module's import (by the binary, or by build_fmu.py)
+    _resources = os.path.dirname(os.path.abspath(__file__))
+    _model = __name__.rpartition("_")[0]
+    _package = private_package(_resources, __name__)
+    slave_class = getattr(importlib.import_module(f"{_package.__name__}.{_model}"), _model)
+    if sys.path and os.path.normpath(sys.path[0]) == _resources:
+        del sys.path[0]
+else:  # the binary's second execution: its class lookup
+    slave_class = _package.__dict__.setdefault(
+        "_class_lookup_stand_in", type("ClassLookupStandIn", (type("Fmi2Slave", (), {}),), {}))
+    ctypes.pythonapi.Py_IncRef(ctypes.py_object(globals()))
     sys.modules.pop(__name__, None)
