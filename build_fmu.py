@@ -20,7 +20,7 @@ modelDescription.xml is pythonfmu's (``Fmi2Slave.to_xml`` of the FMU's own class
 the staged ``resources/`` the way the binary loads it), completed from
 :mod:`fiac.core.parameters`: units and UnitDefinitions, min/max of the parameters, ModelStructure
 (output dependencies and InitialUnknowns), DefaultExperiment and the CoSimulation attributes
-(:data:`COSIMULATION_ATTRIBUTES`). pythonfmu's own builder is not used: it requires the slave
+(:data:`CAPABILITIES`). pythonfmu's own builder is not used: it requires the slave
 class to derive from the builder's (the host's) ``Fmi2Slave``, which is exactly the sharing the
 FMUs must not have. The SSP package holds both FMUs, their connections and one parameter set per
 case of Table 2 (:mod:`fiac.ssp`).
@@ -29,6 +29,7 @@ case of Table 2 (:mod:`fiac.ssp`).
 from __future__ import annotations
 
 import ast
+import functools
 import hashlib
 import importlib.util
 import re
@@ -63,8 +64,8 @@ PYTHONFMU_RELEASE = "0.7."
 #: Attributes of CoSimulation written over pythonfmu's. needsExecutionTool is false: the FMU
 #: contains its model code and needs only a Python runtime, like any shared-library dependency
 #: (FMI Library hosts such as PyFMI refuse an FMU that needs an execution tool).
-COSIMULATION_ATTRIBUTES = {"needsExecutionTool": False, "canGetAndSetFMUstate": True,
-                           "canSerializeFMUstate": True}
+CAPABILITIES = {"needsExecutionTool": False, "canGetAndSetFMUstate": True,
+                "canSerializeFMUstate": True}
 
 DEFAULT_EXPERIMENT = {"startTime": 0.0, "stopTime": 20.0, "stepSize": 1e-3}
 
@@ -234,8 +235,9 @@ def load_slave_class(resources: Path) -> type:
     return module.slave_class
 
 
-def wrapper_class(fmu: str) -> type:
-    """The slave class of ``fmu``, from resources staged in a temporary folder."""
+@functools.cache
+def _wrapper_class(fmu: str) -> type:
+    """The slave class of ``fmu``, from resources staged in a temporary folder (once)."""
     with tempfile.TemporaryDirectory(prefix="fiac_fmu_") as staging:
         resources = Path(staging, "resources")
         stage_resources(fmu, resources)
@@ -300,7 +302,7 @@ def complete_model_description(xml: bytes, fmu: str,
     units.update({p.name: p.unit for p in declared.values()})
 
     cosimulation = root.find("CoSimulation")
-    for name, value in COSIMULATION_ATTRIBUTES.items():
+    for name, value in CAPABILITIES.items():
         cosimulation.set(name, str(value).lower())
 
     variables = root.find("ModelVariables").findall("ScalarVariable")
@@ -337,7 +339,7 @@ def complete_model_description(xml: bytes, fmu: str,
     # feedthrough (the controller); initial values depend on the inputs there and on the
     # parameters (all initial="exact") in both.
     if direct_feedthrough is None:
-        direct_feedthrough = wrapper_class(fmu).direct_feedthrough
+        direct_feedthrough = _wrapper_class(fmu).direct_feedthrough
     inputs = [str(index[s.name]) for s in signals(fmu, "input")] if direct_feedthrough else []
     parameters = [str(index[p.name]) for p in declared.values()]
     structure = _replace_child(root, "ModelStructure")
@@ -391,9 +393,10 @@ def build(output_dir: str | Path = "models") -> list[Path]:
     if not output_dir.is_absolute():
         output_dir = ROOT / output_dir
     output_dir.mkdir(parents=True, exist_ok=True)
-    fmus = {fmu: build_fmu(fmu, output_dir / f"{script.stem}.fmu")
-            for fmu, script in SCRIPTS.items()}
-    return [*fmus.values(), write_ssp(fmus["plant"], fmus["controller"], output_dir / SSP_NAME)]
+    built = [build_fmu(fmu, output_dir / f"{script.stem}.fmu") for fmu, script in SCRIPTS.items()]
+    fmus = dict(zip(SCRIPTS, built, strict=True))
+    built.append(write_ssp(fmus["plant"], fmus["controller"], output_dir / SSP_NAME))
+    return built
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -271,3 +271,12 @@ def test_build_script_command_line(tmp_path: Path) -> None:
                             cwd=build_fmu.ROOT)
     assert result.returncode == 0, result.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == BUILT
+
+
+def test_build_refuses_another_pythonfmu_release(monkeypatch: pytest.MonkeyPatch) -> None:
+    """slave_module.py is written for how pythonfmu 0.7's binary loads a slave."""
+    import pythonfmu
+
+    monkeypatch.setattr(pythonfmu, "__version__", "0.8.0")
+    with pytest.raises(build_fmu.BuildError, match=r"pythonfmu 0\.8\.0 is installed"):
+        build_fmu.runtime_files()
