@@ -83,9 +83,8 @@ def run_host(python: Path, scenario: str, fmu_paths: dict[str, Path], work: Path
 
 def assert_own_modules(report: dict) -> None:
     """Every module file of every instance lies inside that instance's resources/; instances
-    from different folders share no module; nothing named like the FMUs' packages of old
-    builds (``fiac``, ``pythonfmu``, ``fiac_fmi``, ...) was imported by the FMUs; the host's
-    sys.path is left without any FMU folder."""
+    from different folders share no module; the host's sys.path is left without any FMU
+    folder."""
     assert report["audit"]
     by_folder: dict[str, set[str]] = {}
     for entry in report["audit"]:
@@ -161,6 +160,7 @@ def test_a_host_with_another_fiac_and_pythonfmu_imported_first(
     report = run_host(bare_python, "foreign", fmu_paths, tmp_path / "work", str(fake))
     assert Path(report["host_fiac"]).is_relative_to(fake)
     assert Path(report["host_pythonfmu"]).is_relative_to(fake)
+    assert sorted(report["imported"]) == ["fiac", "pythonfmu"]  # by the host, nothing more
     reference = [list(row) for row in harness.core_closed_loop(LOOP_STEPS)]
     assert report["loops"] == {"plant-controller": reference}
     assert_own_modules(report)
