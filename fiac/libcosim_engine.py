@@ -24,8 +24,11 @@ What the engine works around (libcosimpy 0.0.6, seen here):
   makes libcosim throw from a worker thread: std::terminate aborts the whole process. The
   engine therefore initialises the two cores in process first (the FMUs run the same code)
   and returns that failure without starting libcosim;
-* libcosim ignores a ParameterBinding at system level (it reads those of components only):
-  the parameters are set through ``cosim_execution_set_*_initial_value``.
+* libcosim applies the first parameter set each component binds (case 1 in FIACLoop.ssp) and
+  ignores the bindings of the system; libcosimpy's ``from_ssp_file`` has no argument naming
+  another set. The engine sets the run's parameters through
+  ``cosim_execution_set_*_initial_value``, and :func:`apply_parameter_set` does so with a set
+  of the package selected by its name ("case3"), as ecos's ``init(parameter_set=...)`` does.
 """
 
 from __future__ import annotations
@@ -50,7 +53,14 @@ from fiac.simulate import (
     SimulationResult,
     communication_points,
 )
-from fiac.ssp import FMU_FILES, failure_status, parameter_values, sampled_data, ssp_file
+from fiac.ssp import (
+    FMU_FILES,
+    failure_status,
+    named_parameter_values,
+    parameter_values,
+    sampled_data,
+    ssp_file,
+)
 
 Progress = Callable[[float], object]
 
@@ -168,6 +178,32 @@ def _set_initial(execution: object, slave: int, reference: int, kind: str,
     return setter(slave, reference, value)
 
 
+def set_initial_values(execution: object, values: Mapping[str, Mapping[str, object]]) -> None:
+    """Set ``values`` (by component and the component's variable names, each declared in
+    :mod:`fiac.core.parameters`) as initial values of a libcosim execution made from
+    FIACLoop.ssp, before its first step. Raises :class:`fiac.cosim.CosimError` if libcosim
+    refuses one."""
+    from libcosimpy._internal import get_last_error_message
+
+    from fiac.cosim import CosimError
+
+    slaves = {info.name.decode(): info.index for info in execution.slave_infos()}
+    for fmu, assigned in values.items():
+        references = {v.name.decode(): v.reference
+                      for v in execution.slave_variables(slaves[fmu])}
+        for name, value in assigned.items():
+            if not _set_initial(execution, slaves[fmu], references[name], BY_NAME[name].kind,
+                                value):
+                raise CosimError(f"libcosim refuses {fmu}.{name} = {value!r}: "
+                                 f"{get_last_error_message().strip()}")
+
+
+def apply_parameter_set(execution: object, ssp: str | Path, name: str) -> None:
+    """Apply the parameter set ``name`` ("case3") of the package ``ssp`` to a libcosim
+    execution made from it (libcosim itself applies only the first set of each component)."""
+    set_initial_values(execution, named_parameter_values(ssp, name))
+
+
 class LibcosimEngine:
     """libcosim on FIACLoop.ssp, as an engine (module docstring). Each run loads the package
     anew (libcosim extracts it and its FMUs into temporary folders, removed afterwards)."""
@@ -200,12 +236,7 @@ class LibcosimEngine:
         variables = {fmu: {v.name.decode(): v.reference
                            for v in execution.slave_variables(slaves[fmu])}
                      for fmu in FMU_FILES}
-        for fmu, assigned in values.items():
-            for name, value in assigned.items():
-                if not _set_initial(execution, slaves[fmu], variables[fmu][name],
-                                    BY_NAME[name].kind, value):
-                    raise CosimError(f"libcosim refuses {fmu}.{name} = {value!r}: "
-                                     f"{get_last_error_message().strip()}")
+        set_initial_values(execution, values)
         observer = CosimObserver.create_time_series(buffer_size=n + 1)
         execution.add_observer(observer)
         columns = [(slaves[fmu], variables[fmu][name])

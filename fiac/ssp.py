@@ -6,12 +6,26 @@
   ``controller`` (their FMUs under ``resources/``), a connector for every input and output of
   each FMU, the connections of the loop (every input of one FMU fed by the output of the same
   name of the other: plant.x1 -> controller.x1, plant.x2 -> controller.x2,
-  controller.u -> plant.u), a DefaultExperiment taken from the FMUs' own and a system-level
-  ParameterBinding to ``resources/case1.ssv``;
-* ``resources/case1.ssv`` .. ``case3.ssv``: one parameter set per case of Table 2, naming
-  every parameter of both FMUs (``plant.B``, ``controller.k0``, ...): the disturbance case and
-  its amplitudes and frequencies from :data:`fiac.core.disturbances.TABLE_2`, everything else at
-  its declared default (:mod:`fiac.core.parameters`).
+  controller.u -> plant.u), a DefaultExperiment taken from the FMUs' own with the step as an
+  OSP annotation (libcosim) and as OMSimulator's ``org.openmodelica`` annotation of the system
+  (``oms:FixedStepMaster``, without which OMSimulator's import refuses the system);
+* one parameter set per case of Table 2 and component, ``resources/<component>/case<N>.ssv``,
+  named ``case<N>`` and bound to its component with the component's own variable names: the
+  plant's hold the disturbance case, its amplitudes and frequencies from
+  :data:`fiac.core.disturbances.TABLE_2` and the other plant parameters at their declared
+  defaults (:mod:`fiac.core.parameters`), the controller's every controller parameter at its
+  default. Each component binds case1, case2, case3 and case1 again, in that order
+  (:data:`BINDING_ORDER`).
+
+Why so: the masters disagree on what several bindings of a component mean. SSP 1.0 applies
+them all, a later one taking priority (the schema's documentation of ParameterBinding): the
+repeated case1 makes that case 1, the FMUs' default. ecos collects the sets of every component
+by their ``name`` and applies the one given to ``init(parameter_set="case3")``, nothing without
+a name. libcosim applies the first set of each component (libcosimpy's ``from_ssp_file`` has no
+argument naming one): case 1. fmpy applies no binding at all. A system-level binding with
+qualified names (``plant.disturbance_case``), which this package had, is ignored silently by
+ecos and libcosim. :func:`named_parameter_values` reads a named set from the package for the
+masters that cannot select one themselves.
 
 :func:`schema_errors` checks the package against the SSP 1.0 schemas that fmpy ships.
 
@@ -67,31 +81,42 @@ SSP_NAME = "FIACLoop.ssp"
 SYSTEM_NAME = "FIACLoop"
 #: The components of the system, in the order fmpy steps them, and their FMUs' file names.
 FMU_FILES = {PLANT: "FIACPlant.fmu", CONTROLLER: "FIACController.fmu"}
-#: The cases of Table 2, one parameter set each: ``resources/case<N>.ssv``.
+#: The cases of Table 2, one parameter set per component each.
 CASES = tuple(TABLE_2)
-#: The parameter set the .ssd binds (the FMUs' defaults are case 1 too).
-BOUND_CASE = 1
+#: The order in which each component binds its parameter sets (module docstring): first and
+#: last the FMUs' default, case 1.
+BINDING_ORDER = (*CASES, CASES[0])
 
 NAMESPACES = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
     "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
     "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
     "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
+    "oms": "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd",
 }
 #: The schemas fmpy ships (SSP 1.0), per file suffix of the package.
 SCHEMAS = {".ssd": "SystemStructureDescription.xsd",
            ".ssv": "SystemStructureParameterValues.xsd"}
 #: The type of an OSP annotation, which libcosim reads for its fixed step.
 OSP_ANNOTATION = "com.opensimulationplatform"
+#: The type of OMSimulator's annotations; its reader matches the element names with their
+#: prefixes ("oms:FixedStepMaster"), and needs a non-empty ``description`` to see the master.
+OMS_ANNOTATION = "org.openmodelica"
+OMS_MASTER = "oms-ma"
 #: Fixed timestamp of the package's zip entries, so that equal content gives equal bytes.
 _ZIP_TIME = (2024, 1, 1, 0, 0, 0)
 
 Progress = Callable[[float], object]
 
 
-def case_file(case: int) -> str:
-    """The path inside the package of the parameter set of ``case``."""
-    return f"resources/case{case}.ssv"
+def set_name(case: int) -> str:
+    """The name of the parameter sets of ``case`` ("case3"), in every component."""
+    return f"case{case}"
+
+
+def case_file(case: int, component: str) -> str:
+    """The path inside the package of the parameter set of ``case`` for ``component``."""
+    return f"resources/{component}/{set_name(case)}.ssv"
 
 
 def _tag(prefix: str, name: str) -> str:
@@ -127,19 +152,25 @@ def case_parameters(case: int) -> dict[str, Value]:
     return values
 
 
+def component_parameters(case: int, component: str) -> dict[str, Value]:
+    """The parameters of ``component`` in :func:`case_parameters` (its own variable names)."""
+    return {name: value for name, value in case_parameters(case).items()
+            if BY_NAME[name].fmu == component}
+
+
 def qualified_name(name: str) -> str:
     """The name of a parameter relative to the system: ``<component>.<parameter>``."""
     return f"{BY_NAME[name].fmu}.{name}"
 
 
 def parameter_set_xml(name: str, values: Mapping[str, Value]) -> bytes:
-    """An .ssv file: the ParameterSet ``name`` with ``values`` (flat names, all declared)."""
+    """An .ssv file: the ParameterSet ``name`` with ``values`` (declared parameters of one
+    component, by the component's own variable names)."""
     root = ET.Element(_tag("ssv", "ParameterSet"), version="1.0", name=name)
     parameters = ET.SubElement(root, _tag("ssv", "Parameters"))
     for parameter_name, value in values.items():
         declared: Parameter = BY_NAME[parameter_name]
-        element = ET.SubElement(parameters, _tag("ssv", "Parameter"),
-                                name=qualified_name(parameter_name))
+        element = ET.SubElement(parameters, _tag("ssv", "Parameter"), name=parameter_name)
         ET.SubElement(element, _tag("ssv", declared.kind), value=_text(declared.check(value)))
     return _xml(root)
 
@@ -165,8 +196,6 @@ def system_structure_xml(experiment: tuple[float, float, float]) -> bytes:
                       name=SYSTEM_NAME, generationTool="fiac (fiac.ssp.write_ssp)")
     system = ET.SubElement(root, _tag("ssd", "System"), name=SYSTEM_NAME,
                            description="FIAC controller and its plant in closed loop")
-    bindings = ET.SubElement(system, _tag("ssd", "ParameterBindings"))
-    ET.SubElement(bindings, _tag("ssd", "ParameterBinding"), source=case_file(BOUND_CASE))
     elements = ET.SubElement(system, _tag("ssd", "Elements"))
     for fmu, file_name in FMU_FILES.items():
         component = ET.SubElement(elements, _tag("ssd", "Component"), name=fmu,
@@ -178,11 +207,21 @@ def system_structure_xml(experiment: tuple[float, float, float]) -> bytes:
                 connector = ET.SubElement(connectors, _tag("ssd", "Connector"),
                                           name=signal.name, kind=causality)
                 ET.SubElement(connector, _tag("ssc", "Real"))
+        bindings = ET.SubElement(component, _tag("ssd", "ParameterBindings"))
+        for case in BINDING_ORDER:
+            ET.SubElement(bindings, _tag("ssd", "ParameterBinding"),
+                          source=case_file(case, fmu))
     links = ET.SubElement(system, _tag("ssd", "Connections"))
     for start_element, start_connector, end_element, end_connector in connections():
         ET.SubElement(links, _tag("ssd", "Connection"), startElement=start_element,
                       startConnector=start_connector, endElement=end_element,
                       endConnector=end_connector)
+    oms = ET.SubElement(ET.SubElement(system, _tag("ssd", "Annotations")),
+                        _tag("ssc", "Annotation"), type=OMS_ANNOTATION)
+    information = ET.SubElement(ET.SubElement(oms, _tag("oms", "Annotations")),
+                                _tag("oms", "SimulationInformation"))
+    ET.SubElement(information, _tag("oms", "FixedStepMaster"), description=OMS_MASTER,
+                  stepSize=repr(step))
     default = ET.SubElement(root, _tag("ssd", "DefaultExperiment"), startTime=repr(start),
                             stopTime=repr(stop))
     annotation = ET.SubElement(ET.SubElement(default, _tag("ssd", "Annotations")),
@@ -211,8 +250,9 @@ def write_ssp(plant_fmu: str | Path, controller_fmu: str | Path, path: str | Pat
     files: dict[str, bytes] = {
         "SystemStructure.ssd": system_structure_xml(default_experiment(fmus[PLANT])),
         **{f"resources/{FMU_FILES[fmu]}": fmus[fmu].read_bytes() for fmu in FMU_FILES},
-        **{case_file(case): parameter_set_xml(f"case{case}", case_parameters(case))
-           for case in CASES},
+        **{case_file(case, fmu): parameter_set_xml(set_name(case),
+                                                   component_parameters(case, fmu))
+           for fmu in FMU_FILES for case in CASES},
     }
     temporary = path.with_suffix(".ssp.tmp")
     with zipfile.ZipFile(temporary, "w", zipfile.ZIP_DEFLATED) as archive:
@@ -261,6 +301,43 @@ def parameter_values(parameters: Mapping[str, object] | None,
     plant, controller = split_parameters(parameters)
     return {fmu: {name: BY_NAME[name].check(value) for name, value in values.items()}
             for fmu, values in ((PLANT, plant), (CONTROLLER, controller))}
+
+
+def parameter_set_names(ssp: str | Path) -> list[str]:
+    """The names of the parameter sets the package's components bind, in binding order."""
+    from fmpy.ssp.ssd import read_ssd
+
+    names: list[str] = []
+    for component in read_ssd(str(ssp)).system.elements:
+        for binding in component.parameterBindings:
+            names += [s.name for s in binding.parameterValues if s.name not in names]
+    return names
+
+
+def named_parameter_values(ssp: str | Path, name: str) -> dict[str, dict[str, Value]]:
+    """The values of the parameter set ``name`` ("case3") of the package, by component and
+    the component's own variable names, typed: what ecos's ``init(parameter_set=name)``
+    applies, read with fmpy's SSP reader for the masters that cannot select a set by name
+    (fmpy: :func:`fmpy_parameter_set` of it; libcosim: initial values).
+
+    Raises :class:`fiac.cosim.CosimError` if no component binds a set of that name.
+    """
+    from fmpy.ssp.ssd import read_ssd
+
+    from fiac.cosim import CosimError
+
+    values: dict[str, dict[str, Value]] = {}
+    for component in read_ssd(str(ssp)).system.elements:
+        for binding in component.parameterBindings:
+            for parameter_set in binding.parameterValues:
+                if parameter_set.name == name:
+                    typed_parameter_set(parameter_set)
+                    values.setdefault(component.name, {}).update(
+                        {p.name: p.value for p in parameter_set.parameters})
+    if not values:
+        raise CosimError(f"{ssp} has no parameter set named {name!r}: its sets are "
+                         f"{', '.join(parameter_set_names(ssp))}")
+    return values
 
 
 def sampled_data(values: np.ndarray, start_time: float, step_size: float) -> np.ndarray:

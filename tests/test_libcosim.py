@@ -16,17 +16,19 @@ from libcosimpy.CosimExecution import CosimExecution
 from libcosimpy.CosimObserver import CosimObserver
 from ssp_support import jacobi, variant
 
+from fiac.core.disturbances import TABLE_2
 from fiac.core.errors import ParameterError
 from fiac.engines import engine
 from fiac.libcosim_engine import (
     LibcosimEngine,
+    apply_parameter_set,
     fmu_messages,
     nanoseconds,
     real_samples,
 )
 from fiac.masters import band_margin, differences
 from fiac.simulate import COLUMNS, CONTROLLER_OUTPUTS, PLANT_OUTPUTS
-from fiac.ssp import CASES
+from fiac.ssp import CASES, schema_errors
 
 #: Measured at h = 1e-3 over 20 s (all three cases alike), with a margin: max |x - x_master|.
 LIBCOSIM_BOUNDS = {"x1": 2.5e-3, "x2": 0.06}
@@ -68,36 +70,67 @@ def test_libcosim_reads_the_package(ssp_path: Path) -> None:
     assert execution.status().current_time == 3 * nanoseconds(1e-3)
 
 
-def _bound_case(path: Path) -> int:
-    """The plant's disturbance_case after libcosim loaded ``path`` and took one step."""
+def _bound_values(path: Path, name: str | None = None) -> tuple[int, float]:
+    """The plant's disturbance_case and d1_amplitude after libcosim loaded ``path`` (with the
+    package's set ``name`` applied, if given) and took one step."""
     execution = CosimExecution.from_ssp_file(str(path), step_size=nanoseconds(1e-3))
+    if name is not None:
+        apply_parameter_set(execution, path, name)
     observer = CosimObserver.create_last_value()
     execution.add_observer(observer)
     plant = slave_indices(execution)["plant"]
-    reference = next(v.reference for v in execution.slave_variables(plant)
-                     if v.name == b"disturbance_case")
+    references = {v.name.decode(): v.reference for v in execution.slave_variables(plant)}
     assert execution.step(1)
-    return observer.last_integer_values(plant, [reference])[0]
+    return (observer.last_integer_values(plant, [references["disturbance_case"]])[0],
+            observer.last_real_values(plant, [references["d1_amplitude"]])[0])
 
 
-def test_libcosim_applies_component_bindings_not_system_bindings(ssp_path: Path,
-                                                                 tmp_path: Path) -> None:
-    system = variant(ssp_path, tmp_path / "system.ssp",
-                     SystemStructure_ssd=("resources/case1.ssv", "resources/case3.ssv"))
-    assert _bound_case(system) == 1  # the FMU's default: the system's binding is ignored
+def test_libcosim_applies_the_first_set_of_each_component(ssp_path: Path,
+                                                          tmp_path: Path) -> None:
+    assert _bound_values(ssp_path) == (1, TABLE_2[1].d1_amplitude)
+    # The first binding, not the last (which SSP 1.0 gives priority to): case 3 here.
+    first_3 = variant(ssp_path, tmp_path / "first_3.ssp",
+                      SystemStructure_ssd=('<ssd:ParameterBinding source="resources/plant/'
+                                           'case1.ssv" />\n          <ssd:ParameterBinding',
+                                           '<ssd:ParameterBinding source="resources/plant/'
+                                           'case3.ssv" />\n          <ssd:ParameterBinding'))
+    assert _bound_values(first_3) == (3, TABLE_2[3].d1_amplitude)
+    # A binding of the system with qualified names, as the package had before: ignored.
     inline = ('<ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>'
               '<ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/SSP1/'
               'SystemStructureParameterValues" version="1.0" name="three"><ssv:Parameters>'
-              '<ssv:Parameter name="disturbance_case"><ssv:Integer value="3" />'
+              '<ssv:Parameter name="plant.disturbance_case"><ssv:Integer value="3" />'
               '</ssv:Parameter></ssv:Parameters></ssv:ParameterSet></ssd:ParameterValues>'
               '</ssd:ParameterBinding></ssd:ParameterBindings>')
-    component = variant(
-        ssp_path, tmp_path / "component.ssp",
-        SystemStructure_ssd=("</ssd:Connectors>\n      </ssd:Component>\n"
-                             '      <ssd:Component name="controller"',
-                             f"</ssd:Connectors>{inline}\n      </ssd:Component>\n"
-                             '      <ssd:Component name="controller"'))
-    assert _bound_case(component) == 3
+    system = variant(ssp_path, tmp_path / "system.ssp",
+                     SystemStructure_ssd=("<ssd:Elements>", f"{inline}<ssd:Elements>"))
+    assert schema_errors(system) == []
+    assert _bound_values(system) == (1, TABLE_2[1].d1_amplitude)
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_a_set_selected_by_name_applies_in_libcosim(ssp_path: Path, case: int) -> None:
+    assert _bound_values(ssp_path, f"case{case}") == (case, TABLE_2[case].d1_amplitude)
+
+
+def test_libcosim_runs_case_3_selected_by_name(ssp_path: Path,
+                                               libcosim: LibcosimEngine) -> None:
+    """libcosim's own SSP loading with the set "case3" applied by name: the engine's case 3
+    (which sets disturbance_case = 3 alone), value for value."""
+    execution = CosimExecution.from_ssp_file(str(ssp_path), step_size=nanoseconds(1e-3))
+    apply_parameter_set(execution, ssp_path, "case3")
+    observer = CosimObserver.create_last_value()
+    execution.add_observer(observer)
+    slaves = slave_indices(execution)
+    references = {fmu: {v.name.decode(): v.reference
+                        for v in execution.slave_variables(slaves[fmu])}
+                  for fmu in slaves}
+    assert execution.step(20000)
+    x1 = observer.last_real_values(slaves["plant"], [references["plant"]["x1"]])[0]
+    x_d = observer.last_real_values(slaves["controller"], [references["controller"]["x_d"]])[0]
+    engine_run = run(libcosim, 3)
+    assert (x1, x_d) == (engine_run.data["x1"][-1], engine_run.data["x_d"][-1])
+    assert 0.5 < abs(x1 - x_d) < 0.7
 
 
 @pytest.mark.parametrize("case", CASES)
@@ -120,6 +153,9 @@ def test_libcosim_agrees_with_the_master_and_holds_the_bands(libcosim: LibcosimE
     assert found["u"] < LIBCOSIM_U[case], found
     assert band_margin(result) > 0.04
     assert band_margin(result) == pytest.approx(band_margin(master), abs=2e-3)
+    # The case applies: case 3's disturbance leaves x1 about 0.6 off x_d at the end.
+    end = abs(result.data["x1"][-1] - result.data["x_d"][-1])
+    assert (0.5 < end < 0.7) if case == 3 else (end < 0.01 if case == 1 else end < 0.3), end
 
 
 def test_libcosim_is_jacobi_from_initialised_connections(libcosim: LibcosimEngine) -> None:

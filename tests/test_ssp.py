@@ -13,6 +13,7 @@ import math
 import tempfile
 import zipfile
 from pathlib import Path
+from xml.etree import ElementTree as ET
 
 import numpy as np
 import pytest
@@ -29,12 +30,18 @@ from fiac.engines import ENGINE_NAMES, engine
 from fiac.masters import band_margin, differences, format_masters_table
 from fiac.simulate import COLUMNS, CONTROLLER_OUTPUTS, PLANT_OUTPUTS, SimulationResult
 from fiac.ssp import (
+    BINDING_ORDER,
     CASES,
     FMU_FILES,
+    NAMESPACES,
     FmpySspEngine,
     case_file,
     case_parameters,
+    fmpy_parameter_set,
+    named_parameter_values,
+    parameter_set_names,
     schema_errors,
+    set_name,
     typed_parameter_set,
 )
 
@@ -57,11 +64,11 @@ _RAW: dict[tuple[int, float, float], np.ndarray] = {}
 
 def raw_run(ssp: Path, case: int, stop_time: float = 20.0, step_size: float = 1e-3,
             ) -> np.ndarray:
-    """simulate_ssp of the package with the case's parameter set read by read_ssv (typed),
-    cached for the module."""
+    """simulate_ssp of the package with the case's parameter set, selected by its name in the
+    package, cached for the module."""
     key = (case, stop_time, step_size)
     if key not in _RAW:
-        parameter_set = typed_parameter_set(read_ssv(str(ssp), resource=case_file(case)))
+        parameter_set = fmpy_parameter_set(named_parameter_values(ssp, set_name(case)))
         _RAW[key] = simulate_ssp(str(ssp), stop_time=stop_time, step_size=step_size,
                                  parameter_set=parameter_set)
     return _RAW[key]
@@ -74,6 +81,23 @@ def as_result(raw: np.ndarray, step_size: float, steps: int) -> SimulationResult
     for index, name in enumerate(COLUMNS):
         data[name] = fmpy_columns(raw)[:steps, index]
     return SimulationResult(data)
+
+
+def qualified(parameter_set: object, component: str) -> object:
+    """A parameter set read from a component's .ssv with the names fmpy's simulate_ssp
+    matches (``<component>.<variable>``). Returns the same object."""
+    for parameter in parameter_set.parameters:
+        parameter.name = f"{component}.{parameter.name}"
+    return parameter_set
+
+
+def read_case(ssp: Path, case: int, typed: bool = True) -> object:
+    """Both components' .ssv files of ``case`` as one fmpy parameter set, as read_ssv reads
+    them (text values unless ``typed``)."""
+    sets = [qualified(read_ssv(str(ssp), resource=case_file(case, fmu)), fmu)
+            for fmu in FMU_FILES]
+    sets[0].parameters += sets[1].parameters
+    return typed_parameter_set(sets[0]) if typed else sets[0]
 
 
 def shifted(result: SimulationResult) -> SimulationResult:
@@ -93,7 +117,8 @@ def test_build_writes_the_package_beside_the_fmus(fmu_paths: dict[str, Path],
         assert names[0] == "SystemStructure.ssd"
         assert sorted(names) == sorted(["SystemStructure.ssd",
                                         *(f"resources/{f}" for f in FMU_FILES.values()),
-                                        *(case_file(case) for case in CASES)])
+                                        *(case_file(case, fmu) for fmu in FMU_FILES
+                                          for case in CASES)])
         for fmu, file_name in FMU_FILES.items():
             assert archive.read(f"resources/{file_name}") == fmu_paths[fmu].read_bytes()
 
@@ -106,11 +131,12 @@ def test_package_is_valid_against_the_ssp_1_0_schemas(ssp_path: Path) -> None:
 def test_schema_errors_names_the_problems(ssp_path: Path, tmp_path: Path) -> None:
     broken = variant(ssp_path, tmp_path / "variant.ssp",
                      SystemStructure_ssd=('kind="input"', 'kind="sideways"'),
-                     resources__case2_ssv=('<ssv:Real value="0.5" />',
-                                           '<ssv:Real value="half" />'))
+                     resources__plant__case2_ssv=('<ssv:Real value="0.5" />',
+                                                  '<ssv:Real value="half" />'))
     errors = schema_errors(broken)
     assert any(e.startswith("SystemStructure.ssd:") and "kind" in e for e in errors), errors
-    assert any(e.startswith("resources/case2.ssv:") and "half" in e for e in errors), errors
+    assert any(e.startswith("resources/plant/case2.ssv:") and "half" in e for e in errors), \
+        errors
 
 
 def test_system_structure(ssp_path: Path) -> None:
@@ -127,27 +153,56 @@ def test_system_structure(ssp_path: Path) -> None:
             for c in ssd.system.connections} == {
         ("plant", "x1", "controller", "x1"), ("plant", "x2", "controller", "x2"),
         ("controller", "u", "plant", "u")}
-    assert [b.source for b in ssd.system.parameterBindings] == [case_file(1)]
+    # No binding at system level (ecos and libcosim ignore one); each component binds its own
+    # sets, case 1 first and last.
+    assert ssd.system.parameterBindings == []
+    assert BINDING_ORDER == (1, 2, 3, 1)
+    for fmu, component in components.items():
+        assert [b.source for b in component.parameterBindings] == \
+            [case_file(case, fmu) for case in BINDING_ORDER]
+        assert [s.name for b in component.parameterBindings for s in b.parameterValues] == \
+            ["case1", "case2", "case3", "case1"]
+    assert parameter_set_names(ssp_path) == ["case1", "case2", "case3"]
     with zipfile.ZipFile(ssp_path) as archive:
         text = archive.read("SystemStructure.ssd").decode()
     assert '<ssd:DefaultExperiment startTime="0.0" stopTime="20.0">' in text
     assert '<osp:FixedStepAlgorithm baseStepSize="0.001" />' in text
+    # OMSimulator's annotation of the system, as OMSimulator writes it: its reader matches the
+    # prefixed names literally (ssd:Annotations/ssc:Annotation/oms:Annotations/...).
+    system = ET.fromstring(text.encode()).find("ssd:System", NAMESPACES)
+    master = system.find("ssd:Annotations/ssc:Annotation[@type='org.openmodelica']/"
+                         "oms:Annotations/oms:SimulationInformation/oms:FixedStepMaster",
+                         NAMESPACES)
+    assert master is not None and master.attrib == {"description": "oms-ma",
+                                                    "stepSize": "0.001"}
+    assert system[-1].tag == f"{{{NAMESPACES['ssd']}}}Annotations"  # last, as SSP 1.0 wants
+    assert 'xmlns:oms="https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/' \
+        'schema/oms.xsd"' in text
+    assert "<oms:FixedStepMaster " in text and "<ssc:Annotation " in text
 
 
 @pytest.mark.parametrize("case", CASES)
 def test_parameter_sets_are_table_2_and_the_defaults(ssp_path: Path, case: int) -> None:
-    parameter_set = typed_parameter_set(read_ssv(str(ssp_path), resource=case_file(case)))
-    assert parameter_set.name == f"case{case}"
-    values = {p.name: p.value for p in parameter_set.parameters}
-    assert list(values) == [f"{fmu}.{p.name}" for fmu in FMU_FILES for p in for_fmu(fmu)]
-    assert {p.name: p.type for p in parameter_set.parameters} == \
-        {f"{p.fmu}.{p.name}": p.kind for fmu in FMU_FILES for p in for_fmu(fmu)}
-    assert values == {f"{BY_NAME[name].fmu}.{name}": value
-                      for name, value in case_parameters(case).items()}
-    assert values["plant.disturbance_case"] == case
-    assert [values[f"plant.{name}"] for name in TABLE_2[case]._fields] == list(TABLE_2[case])
-    for parameter in for_fmu(CONTROLLER):
-        assert values[f"controller.{parameter.name}"] == parameter.default
+    for fmu in FMU_FILES:
+        parameter_set = typed_parameter_set(read_ssv(str(ssp_path),
+                                                     resource=case_file(case, fmu)))
+        assert parameter_set.name == f"case{case}" == set_name(case)
+        values = {p.name: p.value for p in parameter_set.parameters}
+        assert list(values) == [p.name for p in for_fmu(fmu)]  # the FMU's own names
+        assert {p.name: p.type for p in parameter_set.parameters} == \
+            {p.name: p.kind for p in for_fmu(fmu)}
+        assert values == {name: value for name, value in case_parameters(case).items()
+                          if BY_NAME[name].fmu == fmu}
+    plant = named_parameter_values(ssp_path, f"case{case}")[PLANT]
+    assert plant["disturbance_case"] == case
+    assert [plant[name] for name in TABLE_2[case]._fields] == list(TABLE_2[case])
+    controller = named_parameter_values(ssp_path, f"case{case}")[CONTROLLER]
+    assert controller == {p.name: p.default for p in for_fmu(CONTROLLER)}
+
+
+def test_named_parameter_values_refuses_an_unknown_name(ssp_path: Path) -> None:
+    with pytest.raises(CosimError, match=r"no parameter set named 'case4'.*case1, case2, case3"):
+        named_parameter_values(ssp_path, "case4")
 
 
 # --------------------------------------------------------------------------------------------
@@ -194,38 +249,52 @@ def test_simulate_ssp_difference_shrinks_with_the_step(ssp_path: Path, master_ru
     assert fine["u"] > 300  # u(h) from x = (0, 0) does not depend on h
 
 
-def test_simulate_ssp_ignores_the_ssd_parameter_binding(ssp_path: Path,
-                                                        tmp_path: Path) -> None:
+def test_simulate_ssp_ignores_the_ssd_parameter_bindings(ssp_path: Path,
+                                                         tmp_path: Path) -> None:
+    """Without a parameter set fmpy runs the FMUs' defaults, whatever the components bind."""
     bound_to_3 = variant(ssp_path, tmp_path / "variant.ssp",
-                         SystemStructure_ssd=(case_file(1), case_file(3)))
-    assert [b.source for b in read_ssd(str(bound_to_3)).system.parameterBindings] == \
-        [case_file(3)]
+                         SystemStructure_ssd=(case_file(1, PLANT), case_file(3, PLANT)))
+    plant = next(c for c in read_ssd(str(bound_to_3)).system.elements if c.name == PLANT)
+    assert [b.source for b in plant.parameterBindings] == \
+        [case_file(case, PLANT) for case in (3, 2, 3, 3)]
     unbound = simulate_ssp(str(bound_to_3), stop_time=0.5, step_size=1e-3)
     np.testing.assert_array_equal(fmpy_columns(unbound), fmpy_columns(raw_run(ssp_path, 1,
                                                                              0.5)))
     assert not np.array_equal(fmpy_columns(unbound), fmpy_columns(raw_run(ssp_path, 3, 0.5)))
 
 
+@pytest.mark.parametrize("case", CASES)
+def test_simulate_ssp_runs_the_case_selected_by_name(ssp_path: Path, case: int) -> None:
+    """The set named "case<N>" applied (fmpy's parameter set from the package's bindings of
+    that name): the case's disturbance acts; case 3 ends about 0.6 off x_d, case 1 on it."""
+    result = raw_run(ssp_path, case)
+    end = abs(result["plant.x1"][-1] - result["controller.x_d"][-1])
+    if case == 3:
+        assert 0.5 < end < 0.7, end
+    elif case == 1:
+        assert end < 0.01, end
+    assert not np.array_equal(fmpy_columns(raw_run(ssp_path, case, 0.5)),
+                              fmpy_columns(raw_run(ssp_path, case % 3 + 1, 0.5)))
+
+
 def test_simulate_ssp_sets_every_boolean_from_read_ssv_true(ssp_path: Path,
                                                             tmp_path: Path) -> None:
     """fmpy applies a Boolean as ``value != 0.0``: the text "false" is true. Once typed,
     false is applied."""
-    entry = '<ssv:Parameter name="controller.use_rbfnn">\n      <ssv:Boolean value="true" />'
+    entry = '<ssv:Parameter name="use_rbfnn">\n      <ssv:Boolean value="true" />'
     off = variant(ssp_path, tmp_path / "variant.ssp",
-                  resources__case1_ssv=(entry, entry.replace("true", "false")))
-    as_text = read_ssv(str(off), resource=case_file(1))
+                  resources__controller__case1_ssv=(entry, entry.replace("true", "false")))
+    as_text = read_case(off, 1, typed=False)
     assert {p.name: p.value for p in as_text.parameters}["controller.use_rbfnn"] == "false"
     untyped = simulate_ssp(str(off), stop_time=0.5, step_size=1e-3, parameter_set=as_text)
     typed = simulate_ssp(str(off), stop_time=0.5, step_size=1e-3,
-                         parameter_set=typed_parameter_set(read_ssv(str(off),
-                                                                    resource=case_file(1))))
+                         parameter_set=read_case(off, 1))
     default = fmpy_columns(raw_run(ssp_path, 1, 0.5))
-    limits = '<ssv:Parameter name="controller.use_u_limits">\n      <ssv:Boolean value="false" />'
+    limits = '<ssv:Parameter name="use_u_limits">\n      <ssv:Boolean value="false" />'
     all_true = variant(ssp_path, tmp_path / "all_true.ssp",
-                       resources__case1_ssv=(limits, limits.replace("false", "true")))
-    every_boolean_true = simulate_ssp(
-        str(all_true), stop_time=0.5, step_size=1e-3,
-        parameter_set=typed_parameter_set(read_ssv(str(all_true), resource=case_file(1))))
+                       resources__controller__case1_ssv=(limits, limits.replace("false", "true")))
+    every_boolean_true = simulate_ssp(str(all_true), stop_time=0.5, step_size=1e-3,
+                                      parameter_set=read_case(all_true, 1))
     np.testing.assert_array_equal(fmpy_columns(untyped), fmpy_columns(every_boolean_true))
     assert not np.array_equal(fmpy_columns(typed), default)
 
