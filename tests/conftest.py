@@ -8,8 +8,10 @@ can crash pythonfmu's binary then); such instances are simply abandoned.
 
 from __future__ import annotations
 
+import importlib
 import itertools
 import math
+import os
 import subprocess
 import sys
 from collections.abc import Callable, Iterable, Mapping, Sequence
@@ -261,6 +263,28 @@ def all_finite(values: Iterable[float]) -> bool:
     return all(math.isfinite(v) for v in values)
 
 
+def require_optional(missing: str | None, install: str) -> None:
+    """Skip the calling test if an optional tool is missing (``missing`` says which and why),
+    with the command that installs it; with CI=true fail instead: CI installs every optional
+    tool (.ci/run), so such a skip there would hide a test that never ran."""
+    if missing is None:
+        return
+    message = f"{missing}; install it with: {install}"
+    if os.environ.get("CI") == "true":
+        pytest.fail(f"CI=true and {message}", pytrace=False)
+    pytest.skip(message)
+
+
+def optional_module(name: str, install: str) -> object:
+    """The module ``name``, imported, or :func:`require_optional`'s skip (failure in CI)
+    naming the import error (a missing package, or a shared library it cannot load)."""
+    try:
+        return importlib.import_module(name)
+    except (ImportError, OSError) as error:
+        require_optional(f"{name} cannot be imported ({error})", install)
+        raise  # not reached: require_optional skipped or failed
+
+
 @pytest.fixture(scope="session")
 def fmu_paths(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     """Both FMUs, built once per session into a temporary directory."""
@@ -308,6 +332,8 @@ def harness() -> object:
         core_closed_loop = staticmethod(core_closed_loop)
         all_finite = staticmethod(all_finite)
         run_fmpy = staticmethod(run_fmpy)
+        require_optional = staticmethod(require_optional)
+        optional_module = staticmethod(optional_module)
         FATAL = FATAL
         DISCARD = DISCARD
 

@@ -1,5 +1,5 @@
-"""Helpers of test_ssp.py and test_libcosim.py: package variants and the Jacobi loop on the
-cores (no FMI) that fmpy's and libcosim's masters run."""
+"""Helpers of test_ssp.py, test_libcosim.py and test_ecos.py: package variants and the Jacobi
+loop on the cores (no FMI) that fmpy's, libcosim's and ecos's masters run."""
 
 from __future__ import annotations
 
@@ -29,11 +29,14 @@ def variant(ssp: Path, path: Path, **replacements: tuple[str, str]) -> Path:
 
 
 def jacobi(steps: int, step_size: float, case: int, *, zero_start: bool,
-           ) -> np.ndarray:
+           summed_time: bool | None = None) -> np.ndarray:
     """The loop on the cores (no FMI) in the Jacobi order: both step from the values of the
     previous communication point. ``zero_start``: as fmpy, the first step gets u = 0 and
-    x = (0, 0), the controller is initialised with its inputs' start values and the time is
-    accumulated step by step. Rows (x1, x2, u) at the end of each step."""
+    x = (0, 0) and the controller is initialised with its inputs' start values.
+    ``summed_time`` (default: ``zero_start``): the time is accumulated step by step
+    (t += h, as fmpy and ecos do) instead of t_k = k·h (libcosim's integer nanoseconds).
+    Rows (x1, x2, u) at the end of each step."""
+    summed_time = zero_start if summed_time is None else summed_time
     plant = FIACPlant({"disturbance_case": case})
     controller = FIACController()
     plant.initialize(0.0)
@@ -45,12 +48,12 @@ def jacobi(steps: int, step_size: float, case: int, *, zero_start: bool,
         x = (plant.x1, plant.x2)
     rows, t = [], 0.0
     for k in range(steps):
-        if not zero_start:
+        if not summed_time:
             t = k * step_size
         plant.step(t, step_size, u)
         u = controller.step(t, step_size, *x)
         x = (plant.x1, plant.x2)
         rows.append((plant.x1, plant.x2, u))
-        if zero_start:
+        if summed_time:
             t += step_size
     return np.array(rows)

@@ -1,0 +1,147 @@
+"""The closed loop in ecos (``ecospy``, a third-party C++ co-simulation master): FIACLoop.ssp
+with the case selected by the name of its parameter set, and the two FMUs connected by hand.
+
+ecos steps Jacobi-style from initialised connections, as libcosim does, but sums its time
+(t_k = t_{k-1} + h) where libcosim counts integer nanoseconds: its runs equal the Jacobi loop
+on the cores with a summed time value for value, and libcosim's to 1e-4 wherever 1e-12 s in
+the time does not matter (case 1 throughout; case 3 in x1, and in everything up to t = 5 s:
+later its u chatters, and there the two runs part in x2 and u).
+
+Needs ``pip install ecospy`` and Debian's ``libtbb12`` (a skip says so; with CI=true, a
+failure).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from ssp_support import jacobi
+
+from fiac.core.disturbances import TABLE_2
+from fiac.libcosim_engine import LibcosimEngine
+from fiac.ssp import connections
+
+INSTALL = "pip install ecospy (and: apt-get install -y libtbb12)"
+STEPS, STEP = 20000, 1e-3
+#: The variables recorded at every communication point, as ecos names them.
+RECORDED = ("plant::x1", "plant::x2", "controller::u", "controller::x_d")
+
+
+@pytest.fixture(scope="module")
+def ecospy(harness: object) -> object:
+    """The ecospy package (skip, or failure in CI, if it or libtbb12 is missing)."""
+    return harness.optional_module("ecospy", INSTALL)
+
+
+def record(simulation: object, parameter_set: str | None, steps: int = STEPS) -> np.ndarray:
+    """Initialise ``simulation`` with ``parameter_set`` and step it; rows of RECORDED at
+    every communication point from t = 0, and the time ecos reports after each step."""
+    assert simulation.init(parameter_set=parameter_set)
+    rows, times = [[simulation.get_real(name) for name in RECORDED]], [simulation.get_time()]
+    for _ in range(steps):
+        simulation.step(1)
+        rows.append([simulation.get_real(name) for name in RECORDED])
+        times.append(simulation.get_time())
+    simulation.terminate()
+    simulation.free()
+    return np.column_stack([rows, times])
+
+
+_RUNS: dict[tuple[str, str | None], np.ndarray] = {}
+
+
+def ssp_run(ecospy: object, ssp: Path, parameter_set: str | None) -> np.ndarray:
+    """ecos on the package with ``parameter_set`` (cached for the module)."""
+    key = (str(ssp), parameter_set)
+    if key not in _RUNS:
+        _RUNS[key] = record(ecospy.EcosSimulation(ssp_path=str(ssp), step_size=STEP),
+                            parameter_set)
+    return _RUNS[key]
+
+
+_LIBCOSIM: dict[int, object] = {}
+
+
+def libcosim_run(ssp: Path, case: int) -> object:
+    """The libcosim engine's run of ``case`` (cached for the module)."""
+    if case not in _LIBCOSIM:
+        _LIBCOSIM[case] = LibcosimEngine(ssp=ssp)({"disturbance_case": case}, 20.0, STEP)
+    return _LIBCOSIM[case]
+
+
+def final_error(rows: np.ndarray) -> float:
+    """|x1 - x_d| at the end of a run."""
+    return abs(rows[-1, 0] - rows[-1, 3])
+
+
+def test_ecos_selects_the_case_by_the_name_of_its_parameter_set(ecospy: object,
+                                                                ssp_path: Path) -> None:
+    """init(parameter_set="case<N>") applies the sets of that name that the components bind;
+    case 3's disturbance leaves x1 about 0.6 off x_d at the end, case 1 tracks it."""
+    assert 0.5 < final_error(ssp_run(ecospy, ssp_path, "case3")) < 0.7
+    assert final_error(ssp_run(ecospy, ssp_path, "case1")) < 0.01
+    # Without a name ecos applies no set: the FMUs' defaults, which are case 1.
+    np.testing.assert_array_equal(ssp_run(ecospy, ssp_path, None),
+                                  ssp_run(ecospy, ssp_path, "case1"))
+    for case in (1, 2, 3):
+        simulation = ecospy.EcosSimulation(ssp_path=str(ssp_path), step_size=STEP)
+        assert simulation.init(parameter_set=f"case{case}")
+        assert simulation.get_integer("plant::disturbance_case") == case
+        assert simulation.get_real("plant::d1_amplitude") == TABLE_2[case].d1_amplitude
+        simulation.terminate()
+        simulation.free()
+
+
+def test_ecos_accepts_an_unknown_set_name_silently(ecospy: object, ssp_path: Path) -> None:
+    """Why fiac.ssp.named_parameter_values refuses an unknown name: ecos runs the defaults."""
+    simulation = ecospy.EcosSimulation(ssp_path=str(ssp_path), step_size=STEP)
+    assert simulation.init(parameter_set="case4")
+    assert simulation.get_integer("plant::disturbance_case") == 1
+    simulation.terminate()
+    simulation.free()
+
+
+@pytest.mark.parametrize("case", (1, 3))
+def test_ecos_is_jacobi_with_a_summed_time(ecospy: object, ssp_path: Path, case: int) -> None:
+    rows = ssp_run(ecospy, ssp_path, f"case{case}")
+    expected = jacobi(STEPS, STEP, case, zero_start=False, summed_time=True)
+    np.testing.assert_array_equal(rows[1:, :3], expected)
+    # Its clock is the sum of the steps: 20 s less 1e-12 s or so, not 20 s exactly.
+    assert rows[-1, 4] != 20.0 and rows[-1, 4] == pytest.approx(20.0, abs=1e-11)
+
+
+@pytest.mark.parametrize("case", (1, 3))
+def test_ecos_agrees_with_libcosim(ecospy: object, ssp_path: Path, case: int) -> None:
+    rows = ssp_run(ecospy, ssp_path, f"case{case}")
+    libcosim = libcosim_run(ssp_path, case)
+    assert libcosim.ok, libcosim.message
+    theirs = np.column_stack([libcosim.data[name] for name in ("x1", "x2", "u", "x_d")])
+    assert rows[0, :4].tolist() == theirs[0].tolist()  # both initialise the connections
+    difference = np.abs(rows[:, :4] - theirs).max(axis=0)
+    assert difference[0] < 1e-4, difference
+    if case == 1:
+        assert difference.max() < 1e-4, difference
+    else:
+        # The two clocks part by 1e-12 s; the runs agree closely until case 3's u chatters,
+        # and then part visibly in x2 and u (x1 stays within 1e-4).
+        early = libcosim.data["time"] <= 5.0
+        assert np.abs(rows[early, :4] - theirs[early]).max() < 1e-9
+        assert difference[1] > 1e-3 and difference[2] > 1.0, difference
+
+
+def test_ecos_runs_the_fmus_connected_by_hand(ecospy: object, ssp_path: Path,
+                                              fmu_paths: dict[str, Path]) -> None:
+    """The same loop from an EcosSimulationStructure (the package's connections, a
+    parameter set added by hand): the package's run, value for value."""
+    with ecospy.EcosSimulationStructure() as structure:
+        for fmu, path in fmu_paths.items():
+            structure.add_model(fmu, str(path))
+        for start, output, end, input_name in connections():
+            structure.make_real_connection(f"{start}::{output}", f"{end}::{input_name}")
+        structure.add_parameter_set("case3", {"plant::disturbance_case": 3})
+        simulation = ecospy.EcosSimulation(structure=structure, step_size=STEP)
+    rows = record(simulation, "case3")
+    np.testing.assert_array_equal(rows, ssp_run(ecospy, ssp_path, "case3"))
+    assert 0.5 < final_error(rows) < 0.7
