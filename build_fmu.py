@@ -248,6 +248,7 @@ def build(output_dir: str | Path = "models") -> list[Path]:
     paths, the FMUs first."""
     from pythonfmu.builder import FmuBuilder
 
+    from fiac.container import build_container
     from fiac.ssp import SSP_NAME, write_ssp
 
     output_dir = Path(output_dir)
@@ -276,6 +277,7 @@ def build(output_dir: str | Path = "models") -> list[Path]:
             built.append(result)
     fmus = dict(zip(SCRIPTS, built, strict=True))
     built.append(write_ssp(fmus["plant"], fmus["controller"], output_dir / SSP_NAME))
+    built += build_container(fmus["plant"], fmus["controller"], output_dir)
     return built
 
 

@@ -1,0 +1,116 @@
+"""The whole closed loop as one FMU: ``models/FIACLoop.fmu``, an FMU container of both FMUs.
+
+:func:`write_container` has the FMU Manipulation Toolbox's container builder
+(``fmucontainer``, PyPI ``fmu-manipulation-toolbox``) make it from a JSON description
+(:func:`description`): the plant and the controller FMU, embedded as they are, the links of
+the loop (:func:`fiac.ssp.connections`), every output of both FMUs exposed under its own name,
+and as parameters of the container ``disturbance_case`` and ``formulation`` (by those names,
+:data:`NAMED_PARAMETERS`) and every other parameter of both FMUs (``-auto-parameter``: named
+``fiacplant.<name>``, ``fiaccontroller.<name>``). With ``-sequential`` the container steps the
+FMUs one after the other in the order of the description, each with the outputs just computed
+by the ones before it: the plant, then the controller given x(t + h), the scheme of the fiac
+master (:class:`fiac.cosim.CoSimulation`). Its internal step is the FMUs' DefaultExperiment
+step (1 ms).
+
+A tool that takes one FMU then gets the loop, e.g. ``fmpy simulate models/FIACLoop.fmu
+--start-values disturbance_case 3 --output-interval 0.001``. Why not fmpy's own
+``fmpy.container_fmu``: for FMI 2.0 components (fmpy 0.3.32) it writes connection types its
+own binary rejects, and an empty ModelStructure.
+
+The toolbox is optional (the test extra installs it): :func:`build_container` writes nothing
+and says how to install it when it is missing.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import shutil
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+from fiac.core.parameters import BY_NAME, CONTROLLER, PLANT, signals
+
+CONTAINER_NAME = "FIACLoop.fmu"
+#: The container's parameters with plain names (the others carry their FMU's prefix).
+NAMED_PARAMETERS = ("disturbance_case", "formulation")
+#: How to install the container builder.
+INSTALL = "pip install fmu-manipulation-toolbox"
+#: The embedded FMUs in the order the container steps them (``-sequential``): plant first.
+ORDER = (PLANT, CONTROLLER)
+#: The options of ``fmucontainer``: sequential schedule, every other parameter exposed, and
+#: nothing linked or exposed but what the description says.
+OPTIONS = ("-sequential", "-auto-parameter", "-no-auto-link", "-no-auto-input",
+           "-no-auto-output")
+
+
+class ContainerError(RuntimeError):
+    """The container builder failed (its output is in the message)."""
+
+
+def description(fmu_files: dict[str, str], step_size: float) -> dict[str, object]:
+    """The JSON description of the container for ``fmucontainer``: ``fmu_files`` maps each
+    component (``plant``, ``controller``) to its FMU's file name in the builder's folder."""
+    from fiac.ssp import connections
+
+    return {
+        "name": CONTAINER_NAME,
+        "step_size": step_size,
+        "fmu": [fmu_files[fmu] for fmu in ORDER],
+        "link": [[fmu_files[start], output, fmu_files[end], input_name]
+                 for start, output, end, input_name in connections()],
+        "input": [[name, fmu_files[BY_NAME[name].fmu], name] for name in NAMED_PARAMETERS],
+        "output": [[fmu_files[fmu], signal.name, signal.name]
+                   for fmu in ORDER for signal in signals(fmu, "output")],
+    }
+
+
+def available() -> bool:
+    """True if the FMU Manipulation Toolbox is installed."""
+    return importlib.util.find_spec("fmu_manipulation_toolbox") is not None
+
+
+def write_container(plant_fmu: str | Path, controller_fmu: str | Path,
+                    path: str | Path) -> Path:
+    """Make the container of the two FMUs at ``path`` (module docstring); return it.
+
+    Runs ``fmucontainer`` (``python -m fmu_manipulation_toolbox.cli.fmucontainer``) in a
+    temporary folder holding copies of the FMUs and the description; raises
+    :class:`ContainerError` with the builder's output if it fails.
+    """
+    from fiac.ssp import default_experiment
+
+    path = Path(path)
+    fmus = {PLANT: Path(plant_fmu), CONTROLLER: Path(controller_fmu)}
+    _, _, step_size = default_experiment(fmus[PLANT])
+    with tempfile.TemporaryDirectory(prefix="fiac_container_") as work:
+        folder = Path(work)
+        for fmu_path in fmus.values():
+            shutil.copy2(fmu_path, folder / fmu_path.name)
+        spec = folder / "FIACLoop.json"
+        spec.write_text(json.dumps(description({fmu: p.name for fmu, p in fmus.items()},
+                                               step_size), indent=2), encoding="utf-8")
+        command = [sys.executable, "-m", "fmu_manipulation_toolbox.cli.fmucontainer",
+                   "-container", spec.name, "-fmu-directory", str(folder), *OPTIONS]
+        done = subprocess.run(command, capture_output=True, text=True, cwd=folder,
+                              timeout=300, check=False)
+        built = folder / CONTAINER_NAME
+        if done.returncode != 0 or not built.is_file():
+            raise ContainerError(f"fmucontainer failed (exit status {done.returncode}):\n"
+                                 f"{done.stdout}{done.stderr}")
+        path.parent.mkdir(parents=True, exist_ok=True)
+        shutil.move(built, path)
+    return path
+
+
+def build_container(plant_fmu: str | Path, controller_fmu: str | Path,
+                    output_dir: str | Path) -> list[Path]:
+    """``[FIACLoop.fmu]`` written into ``output_dir`` (``python build_fmu.py`` calls this),
+    or ``[]`` with a note on standard error if the FMU Manipulation Toolbox is missing."""
+    if not available():
+        print(f"build_fmu: {CONTAINER_NAME} not written: the FMU Manipulation Toolbox is not "
+              f"installed ({INSTALL})", file=sys.stderr)
+        return []
+    return [write_container(plant_fmu, controller_fmu, Path(output_dir) / CONTAINER_NAME)]
