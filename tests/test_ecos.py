@@ -145,3 +145,24 @@ def test_ecos_runs_the_fmus_connected_by_hand(ecospy: object, ssp_path: Path,
     rows = record(simulation, "case3")
     np.testing.assert_array_equal(rows, ssp_run(ecospy, ssp_path, "case3"))
     assert 0.5 < final_error(rows) < 0.7
+
+
+def test_ecos_steps_on_after_an_fmu_discards_a_step(ecospy: object, ssp_path: Path,
+                                                    fmu_paths: dict[str, Path]) -> None:
+    """With the paper's formulation case 3 leaves its band (the controller FMU returns
+    fmi2Discard from the step, at which libcosim and fmpy stop):
+    ecos reports nothing and steps on, x2 far outside its band. Set before init, the values
+    apply (as parameter sets do)."""
+    simulation = ecospy.EcosSimulation(ssp_path=str(ssp_path), step_size=STEP)
+    simulation.set_integer("plant::disturbance_case", 3)
+    simulation.set_integer("controller::formulation", 1)
+    assert simulation.init()
+    assert simulation.get_integer("controller::formulation") == 1
+    simulation.step(4300)
+    assert simulation.get_time() == pytest.approx(4.3)
+    assert simulation.get_real("plant::x2") > 10 * simulation.get_real("controller::b2_upper")
+    simulation.terminate()
+    simulation.free()
+    libcosim = LibcosimEngine(ssp=ssp_path)({"disturbance_case": 3, "formulation": 1}, 5.0,
+                                            STEP)
+    assert libcosim.status == "violation" and libcosim.data["time"][-1] < 4.3
