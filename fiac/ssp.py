@@ -8,7 +8,8 @@
   name of the other: plant.x1 -> controller.x1, plant.x2 -> controller.x2,
   controller.u -> plant.u), a DefaultExperiment taken from the FMUs' own with the step as an
   OSP annotation (libcosim) and as OMSimulator's ``org.openmodelica`` annotation of the system
-  (``oms:FixedStepMaster``, without which OMSimulator's import refuses the system);
+  (``oms:FixedStepMaster``, from which OMSimulator's SSP import takes the system's type: read
+  in its sources; without it the import was reported to refuse the system);
 * one parameter set per case of Table 2 and component, ``resources/<component>/case<N>.ssv``,
   named ``case<N>`` and bound to its component with the component's own variable names: the
   plant's hold the disturbance case, its amplitudes and frequencies from

@@ -191,7 +191,7 @@ def test_base_units() -> None:
 
 
 #: What build_fmu.build writes.
-BUILT = ["FIACController.fmu", "FIACLoop.ssp", "FIACPlant.fmu"]
+BUILT = ["FIACController.fmu", "FIACLoop.fmu", "FIACLoop.ssp", "FIACPlant.fmu"]
 
 
 def test_build_is_idempotent(tmp_path: Path) -> None:
@@ -199,7 +199,7 @@ def test_build_is_idempotent(tmp_path: Path) -> None:
     second = build_fmu.build(tmp_path)
     assert first == second
     assert sorted(p.name for p in tmp_path.iterdir()) == BUILT
-    for path in second[:2]:  # the FMUs come first, the SSP package last
+    for path in second[:2]:  # the FMUs come first, then the SSP package and the container
         assert validate_fmu(str(path)) == []
 
 
