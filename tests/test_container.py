@@ -22,6 +22,7 @@ import numpy as np
 import pytest
 from fmpy.fmi1 import FMICallException
 
+from fiac import container as container_module
 from fiac.container import CONTAINER_NAME, INSTALL, NAMED_PARAMETERS, description
 from fiac.core.parameters import CONTROLLER, PLANT, for_fmu, signals
 from fiac.simulate import COLUMNS
@@ -79,7 +80,7 @@ def test_the_checker_accepts_both_fmus(toolbox: object, fmu_paths: dict[str, Pat
     assert "unknown causality 'sideways'" in done.stdout + done.stderr
 
 
-def test_the_container_has_the_loops_interface(container: Path) -> None:
+def test_the_container_has_the_loops_interface(harness: object, container: Path) -> None:
     model = fmpy.read_model_description(str(container))
     variables = {v.name: v for v in model.modelVariables}
     outputs = [v.name for v in model.modelVariables if v.causality == "output"]
@@ -92,9 +93,7 @@ def test_the_container_has_the_loops_interface(container: Path) -> None:
                 if p.name not in NAMED_PARAMETERS}
     assert prefixed <= set(variables)
     assert float(model.defaultExperiment.stepSize) == STEP
-    done = subprocess.run([str(Path(sys.executable).with_name("fmpy")), "validate",
-                           str(container)], capture_output=True, text=True, timeout=120,
-                          check=False)
+    done = harness.run_fmpy("validate", str(container))
     assert done.returncode == 0, done.stdout + done.stderr
     assert fmutool_check(container).returncode == 0
 
@@ -154,3 +153,14 @@ def test_the_formulation_is_a_parameter_of_the_container(container: Path, cosim)
                           stop_time=20.0, output_interval=STEP)
     assert failure.value.status == 3  # fmi2Error
     assert master.data["time"][-1] == pytest.approx(4.212)
+
+
+def test_without_the_toolbox_the_build_says_how_to_get_it(fmu_paths: dict[str, Path],
+                                                          tmp_path: Path,
+                                                          monkeypatch: pytest.MonkeyPatch,
+                                                          capsys: pytest.CaptureFixture) -> None:
+    monkeypatch.setattr(container_module, "available", lambda: False)
+    assert container_module.build_container(fmu_paths[PLANT], fmu_paths[CONTROLLER],
+                                            tmp_path) == []
+    assert list(tmp_path.iterdir()) == []
+    assert INSTALL in capsys.readouterr().err
