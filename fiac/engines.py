@@ -4,8 +4,9 @@ An engine is ``run(parameters, stop_time, step_size, progress) -> SimulationResu
 flat parameter mapping of :func:`fiac.cosim.split_parameters` and the columns of
 :data:`fiac.simulate.COLUMNS`. ``fiac`` is the project's own fmpy master (Gauss-Seidel);
 ``inprocess`` is the same loop without FMI (the sampled simulator of the core). ``fmpy-ssp``
-(fmpy's SSP master, :mod:`fiac.ssp`) and ``libcosim`` (:mod:`fiac.libcosim_engine`) run
-models/FIACLoop.ssp with their own Jacobi-like fixed-step algorithms.
+(fmpy's SSP master, :mod:`fiac.ssp`), ``libcosim`` (:mod:`fiac.libcosim_engine`) and
+``ecos`` (:mod:`fiac.ecos_engine`) run models/FIACLoop.ssp with their own Jacobi-like
+fixed-step algorithms.
 """
 
 from __future__ import annotations
@@ -82,8 +83,12 @@ def engine(name: str, models: Path | None = None) -> Engine:
         from fiac.libcosim_engine import LibcosimEngine
 
         return LibcosimEngine(models)
+    if name == "ecos":
+        from fiac.ecos_engine import EcosEngine
+
+        return EcosEngine(models)
     raise ValueError(f"unknown engine {name!r}; choose one of {', '.join(ENGINE_NAMES)}")
 
 
 #: The engines the command line offers.
-ENGINE_NAMES = ("fiac", "inprocess", "fmpy-ssp", "libcosim")
+ENGINE_NAMES = ("fiac", "inprocess", "fmpy-ssp", "libcosim", "ecos")

@@ -1,5 +1,6 @@
 """The closed loop in ecos (``ecospy``, a third-party C++ co-simulation master): FIACLoop.ssp
-with the case selected by the name of its parameter set, and the two FMUs connected by hand.
+with the case selected by the name of its parameter set, the two FMUs connected by hand, and
+the ecos engine (fiac.ecos_engine).
 
 ecos steps Jacobi-style from initialised connections, as libcosim does, but sums its time
 (t_k = t_{k-1} + h) where libcosim counts integer nanoseconds: its runs equal the Jacobi loop
@@ -20,7 +21,12 @@ import pytest
 from ssp_support import jacobi
 
 from fiac.core.disturbances import TABLE_2
+from fiac.core.errors import ParameterError
+from fiac.cosim import CosimError
+from fiac.ecos_engine import EcosEngine, band_exit
+from fiac.engines import engine
 from fiac.libcosim_engine import LibcosimEngine
+from fiac.simulate import COLUMNS
 from fiac.ssp import connections
 
 INSTALL = "pip install ecospy (and: apt-get install -y libtbb12)"
@@ -166,3 +172,58 @@ def test_ecos_steps_on_after_an_fmu_discards_a_step(ecospy: object, ssp_path: Pa
     libcosim = LibcosimEngine(ssp=ssp_path)({"disturbance_case": 3, "formulation": 1}, 5.0,
                                             STEP)
     assert libcosim.status == "violation" and libcosim.data["time"][-1] < 4.3
+
+
+# --------------------------------------------------------------------------------------------
+# The ecos engine.
+
+
+def test_engine_records_ecos_run_on_the_masters_grid(ecospy: object, ssp_path: Path,
+                                                     master_run) -> None:
+    progress: list[float] = []
+    result = EcosEngine(ssp=ssp_path)({"disturbance_case": 3}, 20.0, STEP, progress.append)
+    assert result.ok, result.message
+    assert result.data.dtype.names == ("time", *COLUMNS)
+    np.testing.assert_array_equal(result.data["time"], master_run(3).data["time"])
+    direct = ssp_run(ecospy, ssp_path, "case3")  # the set "case3" applied by ecos itself
+    np.testing.assert_array_equal(
+        np.column_stack([result.data[name] for name in ("x1", "x2", "u", "x_d")]),
+        direct[:, :4])
+    assert progress[-1] == 1.0 and len(progress) >= 100
+    assert engine("ecos", ssp_path.parent).ssp == ssp_path
+
+
+def test_engine_stops_where_a_state_leaves_its_band(ecospy: object, ssp_path: Path) -> None:
+    """ecos steps on after the controller's fmi2Discard; the engine stops at the first point
+    whose x lies outside the band the controller outputs for it, keeping the rows."""
+    failed = EcosEngine(ssp=ssp_path)({"disturbance_case": 3, "formulation": 1}, 20.0, STEP)
+    assert failed.status == "violation", failed.message
+    last = failed.data[-1]
+    assert failed.violation_time == last["time"] == pytest.approx(4.206)
+    assert not last["b2_lower"] < last["x2"] < last["b2_upper"]
+    inside = failed.data[:-1]
+    assert np.all((inside["b1_lower"] < inside["x1"]) & (inside["x1"] < inside["b1_upper"]))
+    assert np.all((inside["b2_lower"] < inside["x2"]) & (inside["x2"] < inside["b2_upper"]))
+    assert "x2 = " in failed.message and "has left its band" in failed.message
+
+
+def test_engine_refuses_what_ecos_would_not_report(ecospy: object, ssp_path: Path) -> None:
+    """An initial state outside its band fails the controller's initialisation; ecos's init
+    returns true anyway, so the engine checks the cores in process first."""
+    run = EcosEngine(ssp=ssp_path)
+    result = run({"x1_start": 10.0}, 1.0, STEP)
+    assert result.status == "violation" and result.violation_time == 0.0
+    assert "x1 = 10 has left its band" in result.message and len(result.data) == 0
+    with pytest.raises(CosimError, match="disturbance_cas"):
+        run({"disturbance_cas": 1}, 1.0, STEP)
+    with pytest.raises(ParameterError, match="k0"):
+        run({"k0": -1.0}, 1.0, STEP)
+
+
+def test_band_exit_is_strict() -> None:
+    row = {"x1": 1.0, "b1_lower": -1.0, "b1_upper": 1.0, "x2": 0.0, "b2_lower": -1.0,
+           "b2_upper": 1.0}
+    violation = band_exit(2.5, row)
+    assert violation is not None and violation.state == "x1" and violation.time == 2.5
+    assert band_exit(2.5, {**row, "x1": 0.999}) is None
+    assert band_exit(2.5, {**row, "x1": 0.0, "x2": -1.0}).state == "x2"
