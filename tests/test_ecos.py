@@ -20,16 +20,16 @@ import numpy as np
 import pytest
 from ssp_support import jacobi
 
+from fiac import cli
 from fiac.core.disturbances import TABLE_2
 from fiac.core.errors import ParameterError
 from fiac.cosim import CosimError
-from fiac.ecos_engine import EcosEngine, band_exit
-from fiac.engines import engine
+from fiac.ecos_engine import INSTALL, EcosEngine, band_exit
+from fiac.engines import ENGINE_NAMES, engine
 from fiac.libcosim_engine import LibcosimEngine
 from fiac.simulate import COLUMNS
 from fiac.ssp import connections
 
-INSTALL = "pip install ecospy (and: apt-get install -y libtbb12)"
 STEPS, STEP = 20000, 1e-3
 #: The variables recorded at every communication point, as ecos names them.
 RECORDED = ("plant::x1", "plant::x2", "controller::u", "controller::x_d")
@@ -227,3 +227,12 @@ def test_band_exit_is_strict() -> None:
     assert violation is not None and violation.state == "x1" and violation.time == 2.5
     assert band_exit(2.5, {**row, "x1": 0.999}) is None
     assert band_exit(2.5, {**row, "x1": 0.0, "x2": -1.0}).state == "x2"
+
+
+def test_engine_on_the_command_line(ecospy: object, ssp_path: Path,
+                                    capsys: pytest.CaptureFixture) -> None:
+    assert "ecos" in ENGINE_NAMES
+    code = cli.main(["simulate", "--engine", "ecos", "--models", str(ssp_path.parent),
+                     "--case", "2", "--stop-time", "0.5"])
+    assert code == 0
+    assert "case 2" in capsys.readouterr().out
