@@ -28,6 +28,22 @@ def variant(ssp: Path, path: Path, **replacements: tuple[str, str]) -> Path:
     return path
 
 
+#: A ParameterBinding of the system with qualified names setting case 3, as FIACLoop.ssp once
+#: had (inline, its set named "three").
+SYSTEM_BINDING = ('<ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>'
+                  '<ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/SSP1/'
+                  'SystemStructureParameterValues" version="1.0" name="three"><ssv:Parameters>'
+                  '<ssv:Parameter name="plant.disturbance_case"><ssv:Integer value="3" />'
+                  '</ssv:Parameter></ssv:Parameters></ssv:ParameterSet></ssd:ParameterValues>'
+                  '</ssd:ParameterBinding></ssd:ParameterBindings>')
+
+
+def system_bound(ssp: Path, path: Path) -> Path:
+    """A copy of the package at ``path`` with :data:`SYSTEM_BINDING` on its system."""
+    return variant(ssp, path, SystemStructure_ssd=("<ssd:Elements>",
+                                                   f"{SYSTEM_BINDING}<ssd:Elements>"))
+
+
 def jacobi(steps: int, step_size: float, case: int, *, zero_start: bool,
            summed_time: bool | None = None) -> np.ndarray:
     """The loop on the cores (no FMI) in the Jacobi order: both step from the values of the

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from ssp_support import jacobi
+from ssp_support import jacobi, system_bound
 
 from fiac import cli
 from fiac.core.disturbances import TABLE_2
@@ -104,6 +104,18 @@ def test_ecos_accepts_an_unknown_set_name_silently(ecospy: object, ssp_path: Pat
     """Why fiac.ssp.named_parameter_values refuses an unknown name: ecos runs the defaults."""
     simulation = ecospy.EcosSimulation(ssp_path=str(ssp_path), step_size=STEP)
     assert simulation.init(parameter_set="case4")
+    assert simulation.get_integer("plant::disturbance_case") == 1
+    simulation.terminate()
+    simulation.free()
+
+
+def test_ecos_ignores_a_binding_of_the_system(ecospy: object, ssp_path: Path,
+                                             tmp_path: Path) -> None:
+    """A system-level binding with qualified names, as the package had before: ecos's init
+    with its set's name returns true and applies nothing."""
+    system = system_bound(ssp_path, tmp_path / "system.ssp")
+    simulation = ecospy.EcosSimulation(ssp_path=str(system), step_size=STEP)
+    assert simulation.init(parameter_set="three")
     assert simulation.get_integer("plant::disturbance_case") == 1
     simulation.terminate()
     simulation.free()

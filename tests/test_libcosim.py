@@ -14,7 +14,7 @@ import pytest
 from libcosimpy.CosimEnums import CosimVariableType
 from libcosimpy.CosimExecution import CosimExecution
 from libcosimpy.CosimObserver import CosimObserver
-from ssp_support import jacobi, variant
+from ssp_support import jacobi, system_bound, variant
 
 from fiac.core.disturbances import TABLE_2
 from fiac.core.errors import ParameterError
@@ -96,14 +96,7 @@ def test_libcosim_applies_the_first_set_of_each_component(ssp_path: Path,
                                            'case3.ssv" />\n          <ssd:ParameterBinding'))
     assert _bound_values(first_3) == (3, TABLE_2[3].d1_amplitude)
     # A binding of the system with qualified names, as the package had before: ignored.
-    inline = ('<ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>'
-              '<ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/SSP1/'
-              'SystemStructureParameterValues" version="1.0" name="three"><ssv:Parameters>'
-              '<ssv:Parameter name="plant.disturbance_case"><ssv:Integer value="3" />'
-              '</ssv:Parameter></ssv:Parameters></ssv:ParameterSet></ssd:ParameterValues>'
-              '</ssd:ParameterBinding></ssd:ParameterBindings>')
-    system = variant(ssp_path, tmp_path / "system.ssp",
-                     SystemStructure_ssd=("<ssd:Elements>", f"{inline}<ssd:Elements>"))
+    system = system_bound(ssp_path, tmp_path / "system.ssp")
     assert schema_errors(system) == []
     assert _bound_values(system) == (1, TABLE_2[1].d1_amplitude)
 
