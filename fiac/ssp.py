@@ -304,15 +304,20 @@ def parameter_values(parameters: Mapping[str, object] | None,
             for fmu, values in ((PLANT, plant), (CONTROLLER, controller))}
 
 
-def parameter_set_names(ssp: str | Path) -> list[str]:
-    """The names of the parameter sets the package's components bind, in binding order."""
+def bound_parameter_sets(ssp: str | Path) -> list[tuple[str, object]]:
+    """(component, ``fmpy.ssp.ssd.ParameterSet``) for every set the package's components
+    bind, in binding order, as fmpy's SSP reader reads them (values as text)."""
     from fmpy.ssp.ssd import read_ssd
 
-    names: list[str] = []
-    for component in read_ssd(str(ssp)).system.elements:
-        for binding in component.parameterBindings:
-            names += [s.name for s in binding.parameterValues if s.name not in names]
-    return names
+    return [(component.name, parameter_set)
+            for component in read_ssd(str(ssp)).system.elements
+            for binding in component.parameterBindings
+            for parameter_set in binding.parameterValues]
+
+
+def parameter_set_names(ssp: str | Path) -> list[str]:
+    """The names of the parameter sets the package's components bind, in binding order."""
+    return list(dict.fromkeys(s.name for _, s in bound_parameter_sets(ssp)))
 
 
 def named_parameter_values(ssp: str | Path, name: str) -> dict[str, dict[str, Value]]:
@@ -323,21 +328,18 @@ def named_parameter_values(ssp: str | Path, name: str) -> dict[str, dict[str, Va
 
     Raises :class:`fiac.cosim.CosimError` if no component binds a set of that name.
     """
-    from fmpy.ssp.ssd import read_ssd
-
     from fiac.cosim import CosimError
 
+    bound = bound_parameter_sets(ssp)
     values: dict[str, dict[str, Value]] = {}
-    for component in read_ssd(str(ssp)).system.elements:
-        for binding in component.parameterBindings:
-            for parameter_set in binding.parameterValues:
-                if parameter_set.name == name:
-                    typed_parameter_set(parameter_set)
-                    values.setdefault(component.name, {}).update(
-                        {p.name: p.value for p in parameter_set.parameters})
+    for component, parameter_set in bound:
+        if parameter_set.name == name:
+            values.setdefault(component, {}).update(
+                {p.name: p.value for p in typed_parameter_set(parameter_set).parameters})
     if not values:
+        names = dict.fromkeys(s.name for _, s in bound)
         raise CosimError(f"{ssp} has no parameter set named {name!r}: its sets are "
-                         f"{', '.join(parameter_set_names(ssp))}")
+                         f"{', '.join(names)}")
     return values
 
 
