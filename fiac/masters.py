@@ -23,6 +23,7 @@ MASTERS = {
     "fiac": "Gauss-Seidel: plant, then controller given x(t+h)",
     "fmpy-ssp": "Jacobi; connections start at 0",
     "libcosim": "Jacobi; connections initialised",
+    "ecos": "Jacobi; connections initialised, time summed",
 }
 #: The signals compared.
 COMPARED = ("x1", "x2", "u")
