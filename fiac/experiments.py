@@ -4,7 +4,7 @@
 rewrites the sections of README.md between ``<!-- BEGIN name -->`` and ``<!-- END name -->``:
 
 * ``cases``: what ``fiac cases`` prints, and its figure of x1 (needs the FMUs built);
-* ``masters``: the fiac master, fmpy's SSP master and libcosim side by side (needs the FMUs);
+* ``masters``: the fiac master, fmpy's SSP master, libcosim and ecos side by side (needs the FMUs);
 * ``rbf``: the choice of the network's width σ and bias b, which the paper does not give;
 * ``windup``: case 3 over 80 s with the conditional integration of s0 on and off;
 * ``convergence``: the sampled loop against the continuous reference;
@@ -170,7 +170,7 @@ def cases_section() -> str:
 
 
 def masters_section() -> str:
-    """The three masters side by side (:func:`fiac.masters.masters_table`; needs the FMUs)."""
+    """The masters side by side (:func:`fiac.masters.masters_table`; needs the FMUs)."""
     from fiac.masters import masters_table
 
     return masters_table()

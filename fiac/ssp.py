@@ -607,6 +607,3 @@ class FmpySspEngine:
     def close(self) -> None:
         """Nothing is kept between runs."""
 
-
-# --------------------------------------------------------------------------------------------
-# The three masters side by side.
