@@ -3,8 +3,8 @@ its container builder making the closed loop one FMU, models/FIACLoop.fmu (fiac.
 run from fmpy's API and command line against the fiac master.
 
 ``-sequential`` steps the plant, then the controller with the plant's new outputs: the fiac
-master's Gauss-Seidel scheme, and the container's runs equal the master's (asserted to 1e-9;
-measured: identical).
+master's Gauss-Seidel scheme, and the container's runs equal the master's (exactly through
+fmpy's API, to 1e-9 through the CSV file of fmpy's command line).
 
 Needs ``pip install fmu-manipulation-toolbox`` (a skip says so; with CI=true, a failure).
 """
@@ -116,8 +116,8 @@ def test_case_1_from_fmpy_equals_the_gauss_seidel_master(container: Path, master
     master = master_run(1)
     assert len(result) == len(master.data) == 20001
     np.testing.assert_allclose(result["time"], master.data["time"], rtol=0, atol=1e-12)
-    found = differences(result, master.data)
-    assert max(found.values()) < 1e-9, found
+    for name in COLUMNS:  # the same scheme, the same code: the same numbers
+        np.testing.assert_array_equal(result[name], master.data[name], err_msg=name)
     assert abs(result["x1"][-1] - result["x_d"][-1]) < 0.01
 
 
