@@ -14,6 +14,8 @@ failure).
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -23,10 +25,11 @@ from ssp_support import jacobi, system_bound
 from fiac import cli
 from fiac.core.disturbances import TABLE_2
 from fiac.core.errors import ParameterError
+from fiac.core.parameters import CONTROLLER, PLANT
 from fiac.cosim import CosimError
 from fiac.ecos_engine import INSTALL, EcosEngine, band_exit
 from fiac.engines import ENGINE_NAMES, engine
-from fiac.libcosim_engine import LibcosimEngine
+from fiac.libcosim_engine import LibcosimEngine, initialisation_failure
 from fiac.simulate import COLUMNS
 from fiac.ssp import connections
 
@@ -230,6 +233,29 @@ def test_engine_refuses_what_ecos_would_not_report(ecospy: object, ssp_path: Pat
         run({"disturbance_cas": 1}, 1.0, STEP)
     with pytest.raises(ParameterError, match="k0"):
         run({"k0": -1.0}, 1.0, STEP)
+
+
+def test_ecos_init_reports_true_after_a_failed_initialisation(ecospy: object,
+                                                              ssp_path: Path) -> None:
+    """x1(0) outside its band: the controller FMU fails in fmi2ExitInitializationMode (the
+    core raises), its u is never computed from x1 = 10 (it keeps the value of the default
+    start), and ecos's init still returns true. In a process of its own: after fmi2Fatal a
+    pythonfmu FMU must not be called again, and ecos goes on calling it."""
+    assert initialisation_failure({PLANT: {"x1_start": 10.0}, CONTROLLER: {}}) is not None
+    script = ("import sys\nfrom ecospy import EcosSimulation\n"
+              "for x1 in (2.0, 10.0):\n"
+              "    simulation = EcosSimulation(ssp_path=sys.argv[1], step_size=1e-3)\n"
+              "    simulation.set_real('plant::x1_start', x1)\n"
+              "    print(simulation.init(), repr(simulation.get_real('controller::x1')),\n"
+              "          repr(simulation.get_real('controller::u')), flush=True)\n")
+    done = subprocess.run([sys.executable, "-c", script, str(ssp_path)], capture_output=True,
+                          text=True, timeout=120, check=False)
+    lines = [line.split() for line in done.stdout.splitlines()]
+    assert len(lines) == 2, done.stdout + done.stderr
+    (ok_default, x1_default, u_default), (ok_outside, x1_outside, u_outside) = lines
+    assert ok_default == ok_outside == "True"
+    assert (float(x1_default), float(x1_outside)) == (2.0, 10.0)  # the controller's input
+    assert u_outside == u_default
 
 
 def test_band_exit_is_strict() -> None:
