@@ -245,6 +245,13 @@ SIGNALS: tuple[Signal, ...] = (
 )
 
 
+def input_start(signal: Signal) -> float:
+    """Start value of an input: the plant's start value of the signal if it has one, else 0
+    (the controller's x1, x2 start at the plant's x(0))."""
+    parameter = BY_NAME.get(f"{signal.name}_start")
+    return float(parameter.default) if parameter is not None else 0.0
+
+
 def signals(fmu: str, causality: str) -> tuple[Signal, ...]:
     """The inputs or outputs of one FMU, in order."""
     return tuple(s for s in SIGNALS if s.fmu == fmu and s.causality == causality)

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import hashlib
 import math
-import sys
 import uuid
 from collections.abc import Iterable
 from dataclasses import dataclass
@@ -28,13 +27,9 @@ from fiac.core.parameters import (
     Parameter,
     _number,
     for_fmu,
+    input_start,
     signals,
 )
-
-_PYTHON_WRAPPERS = Path(__file__).resolve().parent.parent / "python"
-if str(_PYTHON_WRAPPERS) not in sys.path:
-    sys.path.insert(0, str(_PYTHON_WRAPPERS))
-from fiac_fmi import input_start  # noqa: E402  (the pythonfmu FMUs' input start values)
 
 #: The FMUs: component -> (model identifier, C prefix, parameters struct, core struct).
 MODELS = {

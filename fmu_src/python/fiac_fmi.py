@@ -31,7 +31,7 @@ from typing import Any, ClassVar
 
 from .core import __version__
 from .core.errors import FiacError, ParameterError
-from .core.parameters import BY_NAME, Parameter, Signal, Value, for_fmu, resolve, signals
+from .core.parameters import Parameter, Signal, Value, for_fmu, input_start, resolve, signals
 from .pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
 from .pythonfmu.enums import Fmi2Status
 
@@ -45,12 +45,6 @@ INSTANTIATED = "instantiated"
 INITIALIZATION = "initialization"
 STEPPING = "stepping"
 TERMINATED = "terminated"
-
-
-def input_start(signal: Signal) -> float:
-    """Start value of an input: the plant's start value of the signal if it has one, else 0."""
-    parameter = BY_NAME.get(f"{signal.name}_start")
-    return float(parameter.default) if parameter is not None else 0.0
 
 
 class FiacSlave(Fmi2Slave):
