@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import os
 import subprocess
 import sys
 from collections.abc import Callable, Iterable, Mapping, Sequence
@@ -256,6 +257,17 @@ def run_fmpy(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess
                           cwd=cwd)
 
 
+def require_tool(available: bool, reason: str, install: str) -> None:
+    """Skip the calling test when an optional tool is missing, with the reason and the
+    command that installs it; under CI (``CI=true``) a missing tool is a failure instead."""
+    if available:
+        return
+    message = f"{reason} (install: {install})"
+    if os.environ.get("CI") == "true":
+        pytest.fail(f"CI must provide this: {message}")
+    pytest.skip(message)
+
+
 def all_finite(values: Iterable[float]) -> bool:
     """True if every value is finite."""
     return all(math.isfinite(v) for v in values)
@@ -308,6 +320,7 @@ def harness() -> object:
         core_closed_loop = staticmethod(core_closed_loop)
         all_finite = staticmethod(all_finite)
         run_fmpy = staticmethod(run_fmpy)
+        require_tool = staticmethod(require_tool)
         FATAL = FATAL
         DISCARD = DISCARD
 
