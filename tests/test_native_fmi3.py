@@ -1,0 +1,246 @@
+"""The native FMI 3.0 co-simulation FMUs (models/native/3.0/): what fmpy says of them, their
+interface against the FMI 2.0 native FMUs, and the closed loop through FMI 3.0 against the
+one through FMI 2.0 (the same C core behind two layers: they must agree to 1e-12)."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from fmpy import read_model_description, simulate_fmu
+from fmpy.fmi1 import FMICallException
+from fmpy.validation import validate_fmu
+from fmi3_support import DISCARD, ERROR, full_loop, worst_relative_difference
+
+from fiac.core.controller import FIACController
+from fiac.core.parameters import BY_NAME, for_fmu, signals
+from fiac.core.plant import FIACPlant
+from fiac.core.rbfnn import NODES
+
+H = 1e-3
+FMI3_TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}
+NAMES = ("plant", "controller")
+
+
+@pytest.mark.parametrize("fmu", NAMES)
+def test_fmpy_validates_the_fmi3_fmus(fmu, native_fmu_paths) -> None:
+    assert validate_fmu(str(native_fmu_paths["3.0", fmu])) == []
+
+
+@pytest.mark.parametrize("fmu", NAMES)
+def test_interface_is_the_fmi2_interface_plus_time_and_theta_hat(fmu, native_fmu_paths) -> None:
+    two = read_model_description(str(native_fmu_paths["2.0", fmu]))
+    three = read_model_description(str(native_fmu_paths["3.0", fmu]))
+    assert three.fmiVersion == "3.0" and three.instantiationToken
+    cosimulation = three.coSimulation
+    assert cosimulation.modelIdentifier == two.coSimulation.modelIdentifier
+    assert not cosimulation.hasEventMode
+    assert not cosimulation.canReturnEarlyAfterIntermediateUpdate
+    assert cosimulation.canGetAndSetFMUState and cosimulation.canSerializeFMUState
+
+    variables = {v.name: v for v in three.modelVariables}
+    for old in two.modelVariables:
+        new = variables.pop(old.name)
+        assert new.type == FMI3_TYPES[old.type], old.name
+        for attribute in ("valueReference", "causality", "variability", "start", "min", "max",
+                          "unit", "description"):
+            assert getattr(new, attribute) == getattr(old, attribute), (old.name, attribute)
+    # The declaration is the source of both: every parameter with its default and range.
+    for parameter in for_fmu(fmu):
+        declared = three.modelVariables[[v.name for v in three.modelVariables]
+                                        .index(parameter.name)]
+        assert declared.causality == "parameter"
+        expected = parameter.default
+        value = declared.start
+        if parameter.kind == "Boolean":
+            assert value in ("true", "false", True, False)
+            assert str(value).lower() == str(expected).lower()
+        else:
+            assert float(value) == float(expected), parameter.name
+
+    time = variables.pop("time")
+    assert (time.type, time.causality, time.variability) == ("Float64", "independent",
+                                                             "continuous")
+    assert time.start is None
+    if fmu == "controller":
+        theta_hat = variables.pop("theta_hat")
+        assert (theta_hat.type, theta_hat.causality) == ("Float64", "output")
+        assert [int(d.start) for d in theta_hat.dimensions] == [NODES] == [81]
+    assert not variables
+
+    outputs = [v for v in three.modelVariables if v.causality == "output"]
+    assert [u.variable for u in three.outputs] == outputs
+    assert [u.variable for u in three.initialUnknowns] == outputs
+    inputs = {v.name for v in three.modelVariables if v.causality == "input"}
+    assert inputs == {s.name for s in signals(fmu, "input")}
+    for unknown in three.outputs:
+        assert {v.name for v in unknown.dependencies} == (inputs if fmu == "controller"
+                                                          else set())
+
+
+@pytest.mark.parametrize("fmu", NAMES)
+def test_simulate_fmu_runs_fmi3_as_fmi2(fmu, native_fmu_paths) -> None:
+    """fmpy's own master (FMU3Slave inside simulate_fmu) on each FMU alone, inputs at their
+    start values: the same result as the FMI 2.0 FMU."""
+    results = [simulate_fmu(str(native_fmu_paths[version, fmu]), stop_time=1.0,
+                            output_interval=H)
+               for version in ("2.0", "3.0")]
+    two, three = results
+    assert len(three) == len(two) == 1001
+    for name in two.dtype.names:
+        assert list(three[name]) == list(two[name]), name
+
+
+@pytest.fixture(scope="module")
+def fmi2_loops(native_fmus) -> dict[int, list[dict[str, float]]]:
+    """The FMI 2.0 native loop of cases 1-3 over 20 s, once per module."""
+    runs = {}
+    for case in (1, 2, 3):
+        plant, controller = (native_fmus["2.0", n].instance(f"fmi2_{n}_{case}") for n in NAMES)
+        runs[case] = full_loop(plant, controller, [H] * 20000,
+                               plant_values={"disturbance_case": case})
+        plant.free()
+        controller.free()
+    return runs
+
+
+@pytest.mark.parametrize("case", [1, 2, 3])
+def test_closed_loop_through_fmi3_equals_fmi2(case, native_fmus, fmi2_loops) -> None:
+    plant, controller = (native_fmus["3.0", n].instance(f"fmi3_{n}_{case}") for n in NAMES)
+    rows = full_loop(plant, controller, [H] * 20000, plant_values={"disturbance_case": case})
+    reference = fmi2_loops[case]
+    assert rows[0].keys() == reference[0].keys() and len(rows[0]) == 1 + 3 + 18
+    assert worst_relative_difference(rows, reference) <= 1e-12
+    # theta_hat is what the FMI 2.0 FMU reports only as its norm.
+    weights = controller.get_array("theta_hat")
+    assert len(weights) == NODES and any(weights)
+    assert math.hypot(*weights) == pytest.approx(rows[-1]["controller.theta_hat_norm"],
+                                                 rel=1e-15)
+    (time,) = controller.get("time")
+    assert time == pytest.approx(20.0, rel=1e-12)
+    plant.free()
+    controller.free()
+
+
+def test_theta_hat_follows_the_python_core(native_fmus) -> None:
+    """The 81 weights against the Python core's over 2 s of case 1 (no FMI on that side)."""
+    plant, controller = (native_fmus["3.0", n].instance(f"weights_{n}") for n in NAMES)
+    full_loop(plant, controller, [H] * 2000)
+    core_plant, core_controller = FIACPlant(), FIACController()
+    core_plant.initialize(0.0)
+    u = core_controller.initialize(0.0, core_plant.x1, core_plant.x2)
+    for k in range(2000):
+        core_plant.step(k * H, H, u)
+        u = core_controller.step(k * H, H, core_plant.x1, core_plant.x2)
+    weights = controller.get_array("theta_hat")
+    scale = max(map(abs, core_controller.theta_hat))
+    assert scale > 0
+    assert max(abs(a - b) for a, b in zip(weights, core_controller.theta_hat,
+                                          strict=True)) <= 1e-12 * scale
+    plant.free()
+    controller.free()
+
+
+def _loop_rows(plant, controller, t0: float, steps: int) -> list[tuple[float, ...]]:
+    rows = []
+    for k in range(steps):
+        t = t0 + k * H
+        (u,) = controller.get("u")
+        plant.set(u=u)
+        assert plant.step(t, H) == 0
+        x1, x2 = plant.get("x1", "x2")
+        controller.set(x1=x1, x2=x2)
+        assert controller.step(t, H) == 0
+        rows.append((*plant.get("x1", "x2", "zeta"), *controller.get("u"),
+                     *controller.get_array("theta_hat")))
+    return rows
+
+
+def test_fmu_state_get_set_and_serialize(native_fmus) -> None:
+    plant, controller = (native_fmus["3.0", n].instance(f"state_{n}") for n in NAMES)
+    full_loop(plant, controller, [H] * 500)
+    saved = {name: (instance, instance.slave.getFMUState())
+             for name, instance in (("plant", plant), ("controller", controller))}
+    serialized = {name: instance.slave.serializeFMUState(state)
+                  for name, (instance, state) in saved.items()}
+    ahead = _loop_rows(plant, controller, 0.5, 300)
+
+    for instance, state in saved.values():
+        instance.slave.setFMUState(state)
+    assert _loop_rows(plant, controller, 0.5, 300) == ahead
+
+    # Deserialised into fresh instances (initialised with other values, overwritten).
+    fresh = {n: native_fmus["3.0", n].instance(f"fresh_{n}") for n in NAMES}
+    full_loop(fresh["plant"], fresh["controller"], [H] * 10,
+              plant_values={"disturbance_case": 2})
+    for name, data in serialized.items():
+        state = fresh[name].slave.deserializeFMUState(data)
+        fresh[name].slave.setFMUState(state)
+        fresh[name].slave.freeFMUState(state)
+    assert _loop_rows(fresh["plant"], fresh["controller"], 0.5, 300) == ahead
+    for instance, state in saved.values():
+        instance.slave.freeFMUState(state)
+    for instance in (plant, controller, *fresh.values()):
+        instance.free()
+
+
+def test_reset_gives_a_fresh_instance(native_fmus) -> None:
+    plant, controller = (native_fmus["3.0", n].instance(f"reset_{n}") for n in NAMES)
+    first = full_loop(plant, controller, [H] * 300, plant_values={"disturbance_case": 3},
+                      controller_values={"k1": 5.0})
+    plant.slave.reset()
+    controller.slave.reset()
+    assert full_loop(plant, controller, [H] * 300, plant_values={"disturbance_case": 3},
+                     controller_values={"k1": 5.0}) == first
+    plant.slave.reset()
+    controller.slave.reset()
+    default = full_loop(plant, controller, [H] * 300, plant_values={"disturbance_case": 3})
+    assert default != first  # k1 is back at its default
+    plant.free()
+    controller.free()
+
+
+@pytest.mark.parametrize(("fmu", "name", "value"), [("controller", "k0", -1.0),
+                                                    ("controller", "formulation", 7),
+                                                    ("plant", "B", 0.5)])
+def test_invalid_parameter_is_fmi3_error_with_a_message(fmu, name, value, native_fmus) -> None:
+    instance = native_fmus["3.0", fmu].instance(f"invalid_{name}")
+    with pytest.raises(FMICallException) as raised:
+        instance.enter(0.0, **{name: value})
+        if fmu == "controller":
+            instance.set(x1=2.0, x2=0.1)
+        instance.exit()
+    assert raised.value.status == ERROR
+    text = instance.text(ERROR)
+    assert name in text and BY_NAME[name].range_text() in text, text
+    instance.free()
+
+
+def test_band_exit_is_fmi3_discard_and_outputs_stay_finite(native_fmus, harness) -> None:
+    plant, controller = (native_fmus["3.0", n].instance(f"band_{n}") for n in NAMES)
+    full_loop(plant, controller, [H] * 10)
+    before = controller.outputs()
+    (upper,) = controller.get("b1_upper")
+    controller.set(x1=upper + 1.0, x2=0.1)
+    assert controller.step(0.01, H) == DISCARD
+    assert "x1" in controller.text(DISCARD), controller.text()
+    after = controller.outputs()
+    assert harness.all_finite(after.values()) and after == before
+    assert harness.all_finite(controller.get_array("theta_hat"))
+    plant.free()
+    controller.free()
+
+
+def test_event_mode_and_a_wrong_token_are_refused(native_fmus) -> None:
+    from fmpy.fmi3 import FMU3Slave
+
+    fmu = native_fmus["3.0", "plant"]
+    slave = FMU3Slave(guid=fmu.description.guid, unzipDirectory=fmu.directory,
+                      modelIdentifier=fmu.identifier, instanceName="events")
+    with pytest.raises(Exception, match="Failed to instantiate"):
+        slave.instantiate(eventModeUsed=True, logMessage=lambda *_: None)
+    wrong = FMU3Slave(guid="{00000000-0000-0000-0000-000000000000}",
+                      unzipDirectory=fmu.directory, modelIdentifier=fmu.identifier,
+                      instanceName="token")
+    with pytest.raises(Exception, match="Failed to instantiate"):
+        wrong.instantiate(logMessage=lambda *_: None)
