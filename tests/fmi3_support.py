@@ -132,7 +132,8 @@ class Instance3:
         self.slave.freeInstance()
 
 
-def full_loop(plant: object, controller: object, sizes: Sequence[float], t0: float = 0.0,
+def full_loop(plant: object, controller: object, steps: int, step_size: float,
+              t0: float = 0.0,
               plant_values: Mapping[str, object] | None = None,
               controller_values: Mapping[str, object] | None = None,
               ) -> list[dict[str, float]]:
@@ -152,16 +153,15 @@ def full_loop(plant: object, controller: object, sizes: Sequence[float], t0: flo
     controller.set(x1=x1, x2=x2)
     controller.exit()
     rows = [row(t0)]
-    t = t0
-    for size in sizes:
+    for k in range(steps):
+        t = t0 + k * step_size
         (u,) = controller.get("u")
         plant.set(u=u)
-        assert plant.step(t, size) == OK
+        assert plant.step(t, step_size) == OK
         x1, x2 = plant.get("x1", "x2")
         controller.set(x1=x1, x2=x2)
-        assert controller.step(t, size) == OK
-        t += size
-        rows.append(row(t))
+        assert controller.step(t, step_size) == OK
+        rows.append(row(t0 + (k + 1) * step_size))
     return rows
 
 

@@ -97,7 +97,7 @@ def fmi2_loops(native_fmus) -> dict[int, list[dict[str, float]]]:
     runs = {}
     for case in (1, 2, 3):
         plant, controller = (native_fmus["2.0", n].instance(f"fmi2_{n}_{case}") for n in NAMES)
-        runs[case] = full_loop(plant, controller, [H] * 20000,
+        runs[case] = full_loop(plant, controller, 20000, H,
                                plant_values={"disturbance_case": case})
         plant.free()
         controller.free()
@@ -107,7 +107,7 @@ def fmi2_loops(native_fmus) -> dict[int, list[dict[str, float]]]:
 @pytest.mark.parametrize("case", [1, 2, 3])
 def test_closed_loop_through_fmi3_equals_fmi2(case, native_fmus, fmi2_loops) -> None:
     plant, controller = (native_fmus["3.0", n].instance(f"fmi3_{n}_{case}") for n in NAMES)
-    rows = full_loop(plant, controller, [H] * 20000, plant_values={"disturbance_case": case})
+    rows = full_loop(plant, controller, 20000, H, plant_values={"disturbance_case": case})
     reference = fmi2_loops[case]
     assert rows[0].keys() == reference[0].keys() and len(rows[0]) == 1 + 3 + 18
     assert worst_relative_difference(rows, reference) <= 1e-12
@@ -125,7 +125,7 @@ def test_closed_loop_through_fmi3_equals_fmi2(case, native_fmus, fmi2_loops) -> 
 def test_theta_hat_follows_the_python_core(native_fmus) -> None:
     """The 81 weights against the Python core's over 2 s of case 1 (no FMI on that side)."""
     plant, controller = (native_fmus["3.0", n].instance(f"weights_{n}") for n in NAMES)
-    full_loop(plant, controller, [H] * 2000)
+    full_loop(plant, controller, 2000, H)
     core_plant, core_controller = FIACPlant(), FIACController()
     core_plant.initialize(0.0)
     u = core_controller.initialize(0.0, core_plant.x1, core_plant.x2)
@@ -158,7 +158,7 @@ def _loop_rows(plant, controller, t0: float, steps: int) -> list[tuple[float, ..
 
 def test_fmu_state_get_set_and_serialize(native_fmus) -> None:
     plant, controller = (native_fmus["3.0", n].instance(f"state_{n}") for n in NAMES)
-    full_loop(plant, controller, [H] * 500)
+    full_loop(plant, controller, 500, H)
     saved = {name: (instance, instance.slave.getFMUState())
              for name, instance in (("plant", plant), ("controller", controller))}
     serialized = {name: instance.slave.serializeFMUState(state)
@@ -171,7 +171,7 @@ def test_fmu_state_get_set_and_serialize(native_fmus) -> None:
 
     # Deserialised into fresh instances (initialised with other values, overwritten).
     fresh = {n: native_fmus["3.0", n].instance(f"fresh_{n}") for n in NAMES}
-    full_loop(fresh["plant"], fresh["controller"], [H] * 10,
+    full_loop(fresh["plant"], fresh["controller"], 10, H,
               plant_values={"disturbance_case": 2})
     for name, data in serialized.items():
         state = fresh[name].slave.deserializeFMUState(data)
@@ -186,15 +186,15 @@ def test_fmu_state_get_set_and_serialize(native_fmus) -> None:
 
 def test_reset_gives_a_fresh_instance(native_fmus) -> None:
     plant, controller = (native_fmus["3.0", n].instance(f"reset_{n}") for n in NAMES)
-    first = full_loop(plant, controller, [H] * 300, plant_values={"disturbance_case": 3},
+    first = full_loop(plant, controller, 300, H, plant_values={"disturbance_case": 3},
                       controller_values={"k1": 5.0})
     plant.slave.reset()
     controller.slave.reset()
-    assert full_loop(plant, controller, [H] * 300, plant_values={"disturbance_case": 3},
+    assert full_loop(plant, controller, 300, H, plant_values={"disturbance_case": 3},
                      controller_values={"k1": 5.0}) == first
     plant.slave.reset()
     controller.slave.reset()
-    default = full_loop(plant, controller, [H] * 300, plant_values={"disturbance_case": 3})
+    default = full_loop(plant, controller, 300, H, plant_values={"disturbance_case": 3})
     assert default != first  # k1 is back at its default
     plant.free()
     controller.free()
@@ -218,7 +218,7 @@ def test_invalid_parameter_is_fmi3_error_with_a_message(fmu, name, value, native
 
 def test_band_exit_is_fmi3_discard_and_outputs_stay_finite(native_fmus, harness) -> None:
     plant, controller = (native_fmus["3.0", n].instance(f"band_{n}") for n in NAMES)
-    full_loop(plant, controller, [H] * 10)
+    full_loop(plant, controller, 10, H)
     before = controller.outputs()
     (upper,) = controller.get("b1_upper")
     controller.set(x1=upper + 1.0, x2=0.1)

@@ -97,7 +97,7 @@ def test_fmpy_build_helper_rebuilds_an_identical_loop(version, cmake, native_fmu
     for fmus in (rebuilt, {n: native_fmus[version, n] for n in ("plant", "controller")}):
         plant, controller = (fmus[n].instance(f"sources_{n}_{len(runs)}")
                              for n in ("plant", "controller"))
-        runs.append(full_loop(plant, controller, [H] * STEPS,
+        runs.append(full_loop(plant, controller, STEPS, H,
                               plant_values={"disturbance_case": 3}))
         plant.free()
         controller.free()
