@@ -7,10 +7,10 @@ from __future__ import annotations
 import math
 
 import pytest
+from fmi3_support import DISCARD, ERROR, full_loop, worst_relative_difference
 from fmpy import read_model_description, simulate_fmu
 from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
-from fmi3_support import DISCARD, ERROR, full_loop, worst_relative_difference
 
 from fiac.core.controller import FIACController
 from fiac.core.parameters import BY_NAME, for_fmu, signals

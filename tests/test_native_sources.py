@@ -17,13 +17,13 @@ import zipfile
 from pathlib import Path
 
 import pytest
+from fmi3_support import Fmu3, full_loop
 from fmpy import read_model_description
 from fmpy.build import build_platform_binary
-from fmi3_support import Fmu3, full_loop
 
 sys.path.insert(0, str(Path(__file__).parent / "c_host"))
 
-import toolchain  # noqa: E402  (tests/c_host)
+import toolchain
 
 H = 1e-3
 STEPS = 2000

@@ -22,8 +22,8 @@ import pytest
 sys.path.insert(0, str(Path(__file__).parent / "c_host"))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "fmu_src" / "native"))
 
-import toolchain  # noqa: E402  (tests/c_host)
-import win64  # noqa: E402  (fmu_src/native)
+import toolchain
+import win64
 
 HOST_DIR = Path(__file__).parent / "c_host"
 SHIM_DIR = Path(__file__).parent / "win64"
