@@ -78,6 +78,11 @@ static void *core(FiacInstance *instance)
     return instance->block + instance->core_offset;
 }
 
+const void *fiac_core(const FiacInstance *instance)
+{
+    return instance->block + instance->core_offset;
+}
+
 /* ------------------------------------------------------------------------------------------
  * Logging. */
 

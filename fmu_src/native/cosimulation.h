@@ -97,6 +97,9 @@ int fiac_deserialize_state(FiacInstance *instance, const unsigned char buffer[],
 /* Log a message through the instance (for the FMI layers' own messages). */
 void fiac_log(FiacInstance *instance, int status, const char *format, ...);
 
+/* The instance's core struct, read only: for FMI 3.0's array outputs (fmi3_model.h). */
+const void *fiac_core(const FiacInstance *instance);
+
 /* Return Error (logged) unless the instance is in one of the modes; for the FMI layers. */
 int fiac_check_mode(FiacInstance *instance, int modes, const char *function);
 
