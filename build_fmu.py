@@ -26,6 +26,7 @@ from xml.etree import ElementTree as ET
 from fiac.core.parameters import for_fmu, signals
 from fmu_src.native.build_native import NativeBuildError
 from fmu_src.native.build_native import build as build_native
+from fmu_src.native.fmi3_build import build as build_native_fmi3
 
 ROOT = Path(__file__).resolve().parent
 PACKAGE_DIR = ROOT / "fiac" / "core"
@@ -279,6 +280,7 @@ def build(output_dir: str | Path = "models") -> list[Path]:
     fmus = dict(zip(SCRIPTS, built, strict=True))
     built.append(write_ssp(fmus["plant"], fmus["controller"], output_dir / SSP_NAME))
     built += build_native(output_dir)  # models/native/2.0: the native FMUs and their SSP
+    built += build_native_fmi3(output_dir)  # models/native/3.0, and win64 binaries in both
     return built
 
 

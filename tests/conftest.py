@@ -364,3 +364,24 @@ def master_run(fmu_paths: dict[str, Path]) -> Iterable[Callable[..., object]]:
             return cache[key]
 
         yield run
+
+
+@pytest.fixture(scope="session")
+def native_builds(fmu_paths: dict[str, Path]) -> dict[tuple[str, str], Path]:
+    """Both FMI versions of the native FMUs of the session's build (build_fmu.build writes
+    them to native/2.0 and native/3.0): ``(version, fmu)`` -> path, e.g. ``("3.0", "plant")``."""
+    root = fmu_paths["plant"].parent / "native"
+    return {(version, fmu): root / version / f"{script.stem}.fmu"
+            for version in ("2.0", "3.0") for fmu, script in build_fmu.SCRIPTS.items()}
+
+
+@pytest.fixture(scope="session")
+def native_extracted(native_builds: dict[tuple[str, str], Path],
+                     tmp_path_factory: pytest.TempPathFactory) -> dict[tuple[str, str], object]:
+    """The native FMUs of both versions, extracted once: ``(version, fmu)`` -> :class:`Fmu`
+    (FMI 2.0) or ``fmi3_support.Fmu3`` (FMI 3.0); both make instances with ``.instance()``."""
+    from fmi3_support import Fmu3
+
+    return {(version, fmu): (Fmu3 if version == "3.0" else Fmu)(
+                path, tmp_path_factory.mktemp(f"native_{version}_{fmu}"))
+            for (version, fmu), path in native_builds.items()}

@@ -23,20 +23,20 @@ NAMES = ("plant", "controller")
 
 
 @pytest.mark.parametrize("fmu", NAMES)
-def test_fmpy_validates_the_fmi3_fmus(fmu, native_fmu_paths) -> None:
-    assert validate_fmu(str(native_fmu_paths["3.0", fmu])) == []
+def test_fmpy_validates_the_fmi3_fmus(fmu, native_builds) -> None:
+    assert validate_fmu(str(native_builds["3.0", fmu])) == []
 
 
 @pytest.mark.parametrize("fmu", NAMES)
-def test_interface_is_the_fmi2_interface_plus_time_and_theta_hat(fmu, native_fmu_paths) -> None:
-    two = read_model_description(str(native_fmu_paths["2.0", fmu]))
-    three = read_model_description(str(native_fmu_paths["3.0", fmu]))
+def test_interface_is_the_fmi2_interface_plus_time_and_theta_hat(fmu, native_builds) -> None:
+    two = read_model_description(str(native_builds["2.0", fmu]))
+    three = read_model_description(str(native_builds["3.0", fmu]))
     assert three.fmiVersion == "3.0" and three.instantiationToken
     cosimulation = three.coSimulation
     assert cosimulation.modelIdentifier == two.coSimulation.modelIdentifier
     assert not cosimulation.hasEventMode
     assert not cosimulation.canReturnEarlyAfterIntermediateUpdate
-    assert cosimulation.canGetAndSetFMUState and cosimulation.canSerializeFMUState
+    assert cosimulation.canGetAndSetFMUstate and cosimulation.canSerializeFMUstate
 
     variables = {v.name: v for v in three.modelVariables}
     for old in two.modelVariables:
@@ -79,10 +79,10 @@ def test_interface_is_the_fmi2_interface_plus_time_and_theta_hat(fmu, native_fmu
 
 
 @pytest.mark.parametrize("fmu", NAMES)
-def test_simulate_fmu_runs_fmi3_as_fmi2(fmu, native_fmu_paths) -> None:
+def test_simulate_fmu_runs_fmi3_as_fmi2(fmu, native_builds) -> None:
     """fmpy's own master (FMU3Slave inside simulate_fmu) on each FMU alone, inputs at their
     start values: the same result as the FMI 2.0 FMU."""
-    results = [simulate_fmu(str(native_fmu_paths[version, fmu]), stop_time=1.0,
+    results = [simulate_fmu(str(native_builds[version, fmu]), stop_time=1.0,
                             output_interval=H)
                for version in ("2.0", "3.0")]
     two, three = results
@@ -92,11 +92,11 @@ def test_simulate_fmu_runs_fmi3_as_fmi2(fmu, native_fmu_paths) -> None:
 
 
 @pytest.fixture(scope="module")
-def fmi2_loops(native_fmus) -> dict[int, list[dict[str, float]]]:
+def fmi2_loops(native_extracted) -> dict[int, list[dict[str, float]]]:
     """The FMI 2.0 native loop of cases 1-3 over 20 s, once per module."""
     runs = {}
     for case in (1, 2, 3):
-        plant, controller = (native_fmus["2.0", n].instance(f"fmi2_{n}_{case}") for n in NAMES)
+        plant, controller = (native_extracted["2.0", n].instance(f"fmi2_{n}_{case}") for n in NAMES)
         runs[case] = full_loop(plant, controller, 20000, H,
                                plant_values={"disturbance_case": case})
         plant.free()
@@ -105,11 +105,12 @@ def fmi2_loops(native_fmus) -> dict[int, list[dict[str, float]]]:
 
 
 @pytest.mark.parametrize("case", [1, 2, 3])
-def test_closed_loop_through_fmi3_equals_fmi2(case, native_fmus, fmi2_loops) -> None:
-    plant, controller = (native_fmus["3.0", n].instance(f"fmi3_{n}_{case}") for n in NAMES)
+def test_closed_loop_through_fmi3_equals_fmi2(case, native_extracted, fmi2_loops) -> None:
+    plant, controller = (native_extracted["3.0", n].instance(f"fmi3_{n}_{case}") for n in NAMES)
     rows = full_loop(plant, controller, 20000, H, plant_values={"disturbance_case": case})
     reference = fmi2_loops[case]
-    assert rows[0].keys() == reference[0].keys() and len(rows[0]) == 1 + 3 + 18
+    assert rows[0].keys() == reference[0].keys()
+    assert len(rows[0]) == 1 + sum(len(signals(n, "output")) for n in NAMES)
     assert worst_relative_difference(rows, reference) <= 1e-12
     # theta_hat is what the FMI 2.0 FMU reports only as its norm.
     weights = controller.get_array("theta_hat")
@@ -122,9 +123,9 @@ def test_closed_loop_through_fmi3_equals_fmi2(case, native_fmus, fmi2_loops) -> 
     controller.free()
 
 
-def test_theta_hat_follows_the_python_core(native_fmus) -> None:
+def test_theta_hat_follows_the_python_core(native_extracted) -> None:
     """The 81 weights against the Python core's over 2 s of case 1 (no FMI on that side)."""
-    plant, controller = (native_fmus["3.0", n].instance(f"weights_{n}") for n in NAMES)
+    plant, controller = (native_extracted["3.0", n].instance(f"weights_{n}") for n in NAMES)
     full_loop(plant, controller, 2000, H)
     core_plant, core_controller = FIACPlant(), FIACController()
     core_plant.initialize(0.0)
@@ -156,8 +157,8 @@ def _loop_rows(plant, controller, t0: float, steps: int) -> list[tuple[float, ..
     return rows
 
 
-def test_fmu_state_get_set_and_serialize(native_fmus) -> None:
-    plant, controller = (native_fmus["3.0", n].instance(f"state_{n}") for n in NAMES)
+def test_fmu_state_get_set_and_serialize(native_extracted) -> None:
+    plant, controller = (native_extracted["3.0", n].instance(f"state_{n}") for n in NAMES)
     full_loop(plant, controller, 500, H)
     saved = {name: (instance, instance.slave.getFMUState())
              for name, instance in (("plant", plant), ("controller", controller))}
@@ -170,7 +171,7 @@ def test_fmu_state_get_set_and_serialize(native_fmus) -> None:
     assert _loop_rows(plant, controller, 0.5, 300) == ahead
 
     # Deserialised into fresh instances (initialised with other values, overwritten).
-    fresh = {n: native_fmus["3.0", n].instance(f"fresh_{n}") for n in NAMES}
+    fresh = {n: native_extracted["3.0", n].instance(f"fresh_{n}") for n in NAMES}
     full_loop(fresh["plant"], fresh["controller"], 10, H,
               plant_values={"disturbance_case": 2})
     for name, data in serialized.items():
@@ -184,8 +185,8 @@ def test_fmu_state_get_set_and_serialize(native_fmus) -> None:
         instance.free()
 
 
-def test_reset_gives_a_fresh_instance(native_fmus) -> None:
-    plant, controller = (native_fmus["3.0", n].instance(f"reset_{n}") for n in NAMES)
+def test_reset_gives_a_fresh_instance(native_extracted) -> None:
+    plant, controller = (native_extracted["3.0", n].instance(f"reset_{n}") for n in NAMES)
     first = full_loop(plant, controller, 300, H, plant_values={"disturbance_case": 3},
                       controller_values={"k1": 5.0})
     plant.slave.reset()
@@ -203,8 +204,8 @@ def test_reset_gives_a_fresh_instance(native_fmus) -> None:
 @pytest.mark.parametrize(("fmu", "name", "value"), [("controller", "k0", -1.0),
                                                     ("controller", "formulation", 7),
                                                     ("plant", "B", 0.5)])
-def test_invalid_parameter_is_fmi3_error_with_a_message(fmu, name, value, native_fmus) -> None:
-    instance = native_fmus["3.0", fmu].instance(f"invalid_{name}")
+def test_invalid_parameter_is_fmi3_error_with_a_message(fmu, name, value, native_extracted) -> None:
+    instance = native_extracted["3.0", fmu].instance(f"invalid_{name}")
     with pytest.raises(FMICallException) as raised:
         instance.enter(0.0, **{name: value})
         if fmu == "controller":
@@ -216,8 +217,8 @@ def test_invalid_parameter_is_fmi3_error_with_a_message(fmu, name, value, native
     instance.free()
 
 
-def test_band_exit_is_fmi3_discard_and_outputs_stay_finite(native_fmus, harness) -> None:
-    plant, controller = (native_fmus["3.0", n].instance(f"band_{n}") for n in NAMES)
+def test_band_exit_is_fmi3_discard_and_outputs_stay_finite(native_extracted, harness) -> None:
+    plant, controller = (native_extracted["3.0", n].instance(f"band_{n}") for n in NAMES)
     full_loop(plant, controller, 10, H)
     before = controller.outputs()
     (upper,) = controller.get("b1_upper")
@@ -231,10 +232,10 @@ def test_band_exit_is_fmi3_discard_and_outputs_stay_finite(native_fmus, harness)
     controller.free()
 
 
-def test_event_mode_and_a_wrong_token_are_refused(native_fmus) -> None:
+def test_event_mode_and_a_wrong_token_are_refused(native_extracted) -> None:
     from fmpy.fmi3 import FMU3Slave
 
-    fmu = native_fmus["3.0", "plant"]
+    fmu = native_extracted["3.0", "plant"]
     slave = FMU3Slave(guid=fmu.description.guid, unzipDirectory=fmu.directory,
                       modelIdentifier=fmu.identifier, instanceName="events")
     with pytest.raises(Exception, match="Failed to instantiate"):

@@ -67,9 +67,9 @@ def _zip(directory: Path, path: Path) -> Path:
 
 @pytest.mark.parametrize("fmu", ["plant", "controller"])
 @pytest.mark.parametrize("version", ["2.0", "3.0"])
-def test_sources_are_complete_and_listed(version, fmu, native_fmu_paths) -> None:
+def test_sources_are_complete_and_listed(version, fmu, native_builds) -> None:
     """Every C file in sources/ is compiled by what the FMU lists, every header is there."""
-    path = native_fmu_paths[version, fmu]
+    path = native_builds[version, fmu]
     description = read_model_description(str(path))
     listed = description.buildConfigurations[0].sourceFileSets[0].sourceFiles
     with zipfile.ZipFile(path) as archive:
@@ -83,18 +83,18 @@ def test_sources_are_complete_and_listed(version, fmu, native_fmu_paths) -> None
 
 
 @pytest.mark.parametrize("version", ["2.0", "3.0"])
-def test_fmpy_build_helper_rebuilds_an_identical_loop(version, cmake, native_fmu_paths,
-                                                      native_fmus, tmp_path, harness) -> None:
+def test_fmpy_build_helper_rebuilds_an_identical_loop(version, cmake, native_builds,
+                                                      native_extracted, tmp_path, harness) -> None:
     rebuilt = {}
     for name in ("plant", "controller"):
-        folder = _rebuilt(native_fmu_paths[version, name], tmp_path / name)
+        folder = _rebuilt(native_builds[version, name], tmp_path / name)
         assert (folder / "binaries" / LINUX_FOLDERS[version]
-                / f"{native_fmu_paths[version, name].stem}.so").is_file()
-        fmu_path = _zip(folder, tmp_path / native_fmu_paths[version, name].name)
+                / f"{native_builds[version, name].stem}.so").is_file()
+        fmu_path = _zip(folder, tmp_path / native_builds[version, name].name)
         rebuilt[name] = (Fmu3 if version == "3.0" else harness.Fmu)(fmu_path,
                                                                    tmp_path / f"{name}_x")
     runs = []
-    for fmus in (rebuilt, {n: native_fmus[version, n] for n in ("plant", "controller")}):
+    for fmus in (rebuilt, {n: native_extracted[version, n] for n in ("plant", "controller")}):
         plant, controller = (fmus[n].instance(f"sources_{n}_{len(runs)}")
                              for n in ("plant", "controller"))
         runs.append(full_loop(plant, controller, STEPS, H,
@@ -104,18 +104,18 @@ def test_fmpy_build_helper_rebuilds_an_identical_loop(version, cmake, native_fmu
     assert runs[0] == runs[1]
 
 
-def test_a_c_host_needs_libm_linked_into_the_rebuilt_binary(cmake, native_fmu_paths,
-                                                             native_fmu_dirs, tmp_path) -> None:
+def test_a_c_host_needs_libm_linked_into_the_rebuilt_binary(cmake, native_builds,
+                                                             native_extracted, tmp_path) -> None:
     """fmpy's helper leaves sin and friends to whoever loaded libm; with
     CMAKE_C_STANDARD_LIBRARIES=-lm its binary runs in the C host exactly as the shipped one."""
     host = toolchain.compile_program("fmi2_host", tmp_path / "fmi2_host")
-    shipped = subprocess.run([str(host), str(native_fmu_dirs["2.0"]["plant"]),
-                              str(native_fmu_dirs["2.0"]["controller"]), "1", str(H),
+    shipped = subprocess.run([str(host), native_extracted["2.0", "plant"].directory,
+                              native_extracted["2.0", "controller"].directory, "1", str(H),
                               str(tmp_path / "shipped.csv")], capture_output=True, text=True,
                              timeout=300)
     assert shipped.returncode == 0, shipped.stderr
     for label, options in (("plain", None), ("libm", LINK_LIBM)):
-        folders = [_rebuilt(native_fmu_paths["2.0", n], tmp_path / f"{label}_{n}", options)
+        folders = [_rebuilt(native_builds["2.0", n], tmp_path / f"{label}_{n}", options)
                    for n in ("plant", "controller")]
         run = subprocess.run([str(host), *map(str, folders), "1", str(H),
                               str(tmp_path / f"{label}.csv")], capture_output=True, text=True,

@@ -43,14 +43,14 @@ def _wine() -> str | None:
 
 
 @pytest.fixture(scope="module")
-def dlls(native_fmu_paths, tmp_path_factory, harness) -> dict[str, Path]:
+def dlls(native_builds, tmp_path_factory, harness) -> dict[str, Path]:
     """Every win64 DLL of the native FMUs, extracted: ``"3.0/FIACPlant.dll"`` -> path."""
     harness.require_tool(win64.mingw_compiler() is not None,
                          "the native FMUs carry win64 binaries only when MinGW-w64 built them",
                          INSTALL)
     found = {}
     directory = tmp_path_factory.mktemp("dlls")
-    for (version, _), path in native_fmu_paths.items():
+    for (version, _), path in native_builds.items():
         folder = win64.PLATFORM_FOLDERS[version]
         with zipfile.ZipFile(path) as archive:
             member = f"binaries/{folder}/{path.stem}.dll"
@@ -107,11 +107,11 @@ def _run(command: list[str], **kwargs: object) -> subprocess.CompletedProcess:
 
 
 @pytest.mark.parametrize("case", [1, 3])
-def test_closed_loop_under_wine_agrees_with_linux64(case, hosts, native_fmu_dirs, tmp_path,
+def test_closed_loop_under_wine_agrees_with_linux64(case, hosts, native_extracted, tmp_path,
                                                     harness) -> None:
     from fmi3_support import worst_relative_difference
 
-    plant, controller = native_fmu_dirs["2.0"]["plant"], native_fmu_dirs["2.0"]["controller"]
+    plant, controller = (native_extracted["2.0", n].directory for n in ("plant", "controller"))
     arguments = ["-s", f"disturbance_case={case}"]
     linux_csv, windows_csv = tmp_path / "linux64.csv", tmp_path / "win64.csv"
     linux = _run([str(hosts["linux64"]), *arguments, str(plant), str(controller),

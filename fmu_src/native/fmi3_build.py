@@ -1,0 +1,283 @@
+"""The FMI 3.0 native FMUs and the Windows binaries of every native FMU (``build_fmu.py``
+calls :func:`build` after :func:`fmu_src.native.build_native.build`).
+
+``native/3.0/FIACController.fmu`` and ``native/3.0/FIACPlant.fmu`` carry the same C core and
+shared co-simulation part as the FMI 2.0 ones, with the FMI 3.0 layer ``fmi3_cs.c`` in place of
+``fmi2_cs.c``. Their variables are the FMI 2.0 native FMUs' (same names, value references,
+defaults, ranges, units and descriptions: the native variable table generated from
+:mod:`fiac.core.parameters`) plus what FMI 3.0 adds: the ``independent`` variable ``time`` and,
+in the controller, the 81 network weights as one Float64 array output ``theta_hat``.
+``sources/buildDescription.xml`` lists what to compile (FMI 3.0, section 2.5.2).
+
+With MinGW-w64 installed every native FMU, FMI 2.0 and 3.0, also gets its Windows binary
+(:mod:`fmu_src.native.win64`), compiled from the sources the FMU carries; without it the build
+says so in one line and the FMUs are Linux-only.
+"""
+
+from __future__ import annotations
+
+import shutil
+import sys
+import tempfile
+import uuid
+import zipfile
+from collections.abc import Sequence
+from pathlib import Path
+from xml.etree import ElementTree as ET
+
+from fiac.core.parameters import CONTROLLER, PLANT, signals
+from fiac.core.rbfnn import NODES
+from fmu_src.native import build_native, win64
+from fmu_src.native.generate import MODELS, Variable, generate, guid, variables
+
+#: Where the FMUs go inside the models folder.
+NATIVE_DIR = Path("native") / "3.0"
+
+#: The FMI 3.0 layer and its headers (from fmpy's c-code folder), in place of FMI 2.0's.
+LAYER = ("fmi3_cs.c", "fmi3_model.h")
+FMI3_HEADERS = ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")
+
+#: The binary folder of the Linux binary (FMI 3.0, section 2.5.1.1).
+LINUX_FOLDER = "x86_64-linux"
+
+#: FMI 2.0 type names of fiac.core.parameters -> FMI 3.0 element names.
+FMI3_TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}
+
+#: The controller's array output (FMI 3.0 only): name, field of the core struct, length.
+THETA_HAT = ("theta_hat", "theta_hat", NODES)
+THETA_HAT_DESCRIPTION = "The 81 weights Θ̂ of the BIAS-RBFNN (33), node by node"
+
+#: The sources' C dialect (buildDescription's SourceFileSet language).
+LANGUAGE = "C99"
+
+
+def time_value_reference(fmu: str) -> int:
+    """The value reference of ``time``: the first after the FMI 2.0 variables."""
+    return len(variables(fmu))
+
+
+def arrays(fmu: str) -> list[tuple[str, int, str, int]]:
+    """The array variables of ``fmu``: (name, value reference, core field, length)."""
+    if fmu != CONTROLLER:
+        return []
+    name, field, length = THETA_HAT
+    return [(name, time_value_reference(fmu) + 1, field, length)]
+
+
+def instantiation_token(fmu: str) -> str:
+    """The FMI 3.0 instantiationToken: derived from the FMI 2.0 GUID (which hashes the shared
+    variable table) and the variables FMI 3.0 adds."""
+    extra = repr((time_value_reference(fmu), arrays(fmu)))
+    return "{" + str(uuid.uuid5(uuid.UUID(guid(fmu).strip("{}")), "fmi3:" + extra)) + "}"
+
+
+def fmi3_variables(fmu: str) -> list[tuple[Variable, int | None]]:
+    """Every FMI 3.0 variable of ``fmu`` with its array length (None for a scalar): the FMI
+    2.0 variables, ``time``, and the arrays."""
+    table: list[tuple[Variable, int | None]] = [(v, None) for v in variables(fmu)]
+    table.append((Variable("time", time_value_reference(fmu), "Real", "independent",
+                           "continuous", None, None, None, "s", "Simulation time"), None))
+    for name, value_reference, _, length in arrays(fmu):
+        table.append((Variable(name, value_reference, "Real", "output", "continuous", None,
+                               None, None, "", THETA_HAT_DESCRIPTION), length))
+    return table
+
+
+def _variable_element(variable: Variable, length: int | None) -> ET.Element:
+    import build_fmu
+
+    element = ET.Element(FMI3_TYPES[variable.kind], name=variable.name,
+                         valueReference=str(variable.value_reference))
+    if variable.description:
+        element.set("description", variable.description)
+    element.set("causality", variable.causality)
+    element.set("variability", variable.variability)
+    if variable.unit:
+        element.set("unit", variable.unit)
+    start = build_native._start_text(variable)
+    if start is not None:
+        element.set("start", start)
+    if variable.kind != "Boolean":
+        for attribute, bound in (("min", variable.minimum), ("max", variable.maximum)):
+            if bound is not None:
+                element.set(attribute, build_fmu._number(bound, variable.kind))
+    if length is not None:
+        ET.SubElement(element, "Dimension", start=str(length))
+    return element
+
+
+def model_description(fmu: str) -> bytes:
+    """The FMI 3.0 modelDescription.xml of the native ``fmu``: co-simulation without event
+    mode or early return; units, DefaultExperiment and log categories as in FMI 2.0."""
+    import build_fmu
+
+    identifier = MODELS[fmu][0]
+    wrapper = build_fmu._wrapper_class(fmu)
+    table = fmi3_variables(fmu)
+    root = ET.Element("fmiModelDescription", fmiVersion="3.0", modelName=identifier,
+                      description=f"{wrapper.description} (native C, FMI 3.0)",
+                      author=wrapper.author, license=wrapper.license, version=wrapper.version,
+                      instantiationToken=instantiation_token(fmu),
+                      generationTool="fiac fmu_src/native/fmi3_build.py (gcc)",
+                      variableNamingConvention="flat")
+    ET.SubElement(root, "CoSimulation", modelIdentifier=identifier,
+                  needsExecutionTool="false", canBeInstantiatedOnlyOncePerProcess="false",
+                  canGetAndSetFMUState="true", canSerializeFMUState="true",
+                  canHandleVariableCommunicationStepSize="true", hasEventMode="false",
+                  providesIntermediateUpdate="false",
+                  canReturnEarlyAfterIntermediateUpdate="false")
+    units = sorted({v.unit for v, _ in table if v.unit})
+    if units:
+        definitions = ET.SubElement(root, "UnitDefinitions")
+        for name in units:
+            unit = ET.SubElement(definitions, "Unit", name=name)
+            exponents = build_fmu.base_unit_exponents(name)
+            if exponents:
+                ET.SubElement(unit, "BaseUnit", {k: str(v) for k, v in exponents.items()})
+    categories = ET.SubElement(root, "LogCategories")
+    for name, text in build_native.log_categories():
+        ET.SubElement(categories, "Category", name=name, description=text)
+    ET.SubElement(root, "DefaultExperiment",
+                  {k: repr(float(v)) for k, v in build_fmu.DEFAULT_EXPERIMENT.items()})
+    model_variables = ET.SubElement(root, "ModelVariables")
+    for variable, length in table:
+        model_variables.append(_variable_element(variable, length))
+
+    # The controller's outputs depend on its inputs at the same instant (direct feedthrough);
+    # the plant's do not. Initial values depend on those and on every parameter.
+    names = {s.name for s in signals(fmu, "input")}
+    inputs = [v.value_reference for v, _ in table if v.causality == "input"] \
+        if fmu == CONTROLLER else []
+    parameters = [v.value_reference for v, _ in table if v.causality == "parameter"]
+    assert fmu != CONTROLLER or {v.name for v, _ in table if v.causality == "input"} == names
+    structure = ET.SubElement(root, "ModelStructure")
+    outputs = [v for v, _ in table if v.causality == "output"]
+    for tag, dependencies in (("Output", inputs), ("InitialUnknown", inputs + parameters)):
+        for variable in outputs:
+            ET.SubElement(structure, tag, valueReference=str(variable.value_reference),
+                          dependencies=" ".join(map(str, dependencies)))
+    ET.indent(root, space="  ")
+    return (b'<?xml version="1.0" encoding="UTF-8"?>\n'
+            + ET.tostring(root, encoding="unicode").encode("utf-8") + b"\n")
+
+
+def c_source(fmu: str) -> str:
+    """``fmi3_variables.c`` of ``fmu``: what fmi3_cs.c adds to the shared variable table (the
+    instantiation token, the value reference of time, the array variables)."""
+    _, prefix, _, core = MODELS[fmu]
+    rows = [f'    {{"{name}", {vr}, offsetof({core}, {field}), {length}}},'
+            for name, vr, field, length in arrays(fmu)]
+    return "\n".join([
+        "/* Generated by fmu_src/native/fmi3_build.py: do not edit. */",
+        "#include <stddef.h>", "", f'#include "{prefix}.h"', '#include "fmi3_model.h"', "",
+        *(["static const Fmi3Array ARRAYS[] = {", *rows, "};", ""] if rows else []),
+        "const Fmi3Model FMI3_MODEL = {",
+        f'    "{instantiation_token(fmu)}", {time_value_reference(fmu)},',
+        f"    {'ARRAYS' if rows else 'NULL'}, {len(rows)}}};", ""])
+
+
+def build_description(model_identifier: str, source_files: Sequence[str]) -> bytes:
+    """sources/buildDescription.xml (FMI 3.0, section 2.5.2): one build configuration of the
+    model identifier compiling ``source_files`` (paths relative to ``sources/``) as C99."""
+    root = ET.Element("fmiBuildDescription", fmiVersion="3.0")
+    configuration = ET.SubElement(root, "BuildConfiguration", modelIdentifier=model_identifier,
+                                  description="The FMI 3.0 co-simulation binary; link with the "
+                                  "C math library (-lm) where it is a library of its own")
+    file_set = ET.SubElement(configuration, "SourceFileSet", language=LANGUAGE)
+    for name in source_files:
+        ET.SubElement(file_set, "SourceFile", name=name)
+    ET.SubElement(configuration, "Library", name="m", external="true",
+                  description="The C math library (libm on Linux, part of the C runtime on "
+                  "Windows and macOS)")
+    ET.indent(root, space="  ")
+    return (b'<?xml version="1.0" encoding="UTF-8"?>\n'
+            + ET.tostring(root, encoding="unicode").encode("utf-8") + b"\n")
+
+
+# --------------------------------------------------------------------------------------------
+# Building.
+
+def source_files(fmu: str, generated: Path) -> dict[str, Path]:
+    """Every file of one FMI 3.0 FMU's ``sources/``: the FMI 2.0 FMU's with the FMI 3.0 layer
+    and headers in place of FMI 2.0's, and the generated FMI 3.0 table."""
+    files = {name: path for name, path in build_native.source_files(fmu, generated).items()
+             if name not in ("fmi2_cs.c", *build_native.FMI2_HEADERS)}
+    files.update({name: build_native.HERE / name for name in LAYER})
+    files.update({name: build_native.fmi_headers() / name for name in FMI3_HEADERS})
+    files[f"fmi3_{MODELS[fmu][1]}.c"] = generated / f"fmi3_{MODELS[fmu][1]}.c"
+    return files
+
+
+def _write_fmu(target: Path, members: dict[str, Path | bytes]) -> Path:
+    """Write the FMU ``target`` (through a temporary file) from archive name -> file or bytes."""
+    temporary = target.with_suffix(".fmu.tmp")
+    with zipfile.ZipFile(temporary, "w", zipfile.ZIP_DEFLATED) as archive:
+        for name, member in members.items():
+            if isinstance(member, bytes):
+                archive.writestr(name, member)
+            else:
+                archive.write(member, name)
+    temporary.replace(target)
+    return target
+
+
+def build_fmu_file(fmu: str, generated: Path, staging: Path, output: Path) -> Path:
+    """Build one FMI 3.0 native FMU (Linux binary) into ``output``; return its path."""
+    identifier = MODELS[fmu][0]
+    sources = staging / identifier / "sources"
+    sources.mkdir(parents=True)
+    files = source_files(fmu, generated)
+    for name, path in files.items():
+        shutil.copy2(path, sources / name)
+    c_files = sorted(name for name in files if name.endswith(".c"))
+    (sources / "buildDescription.xml").write_bytes(build_description(identifier, c_files))
+    binary = staging / identifier / f"{identifier}.so"
+    build_native.compile_binary(sources, identifier, binary)
+    members: dict[str, Path | bytes] = {
+        "modelDescription.xml": model_description(fmu),
+        f"binaries/{LINUX_FOLDER}/{identifier}.so": binary}
+    members.update({f"sources/{p.name}": p for p in sorted(sources.iterdir())})
+    return _write_fmu(output / f"{identifier}.fmu", members)
+
+
+def add_win64_binary(fmu_file: Path, version: str, compiler: str) -> None:
+    """Compile the Windows DLL of ``fmu_file`` from the sources it carries and add it under
+    the binary folder of its FMI ``version``."""
+    identifier = fmu_file.stem
+    member = f"binaries/{win64.PLATFORM_FOLDERS[version]}/{identifier}.dll"
+    with tempfile.TemporaryDirectory(prefix="fiac_win64_") as staging:
+        with zipfile.ZipFile(fmu_file) as archive:
+            names = [n for n in archive.namelist() if n.startswith("sources/")]
+            archive.extractall(staging, names)
+            kept = {n: archive.read(n) for n in archive.namelist() if n != member}
+        sources = Path(staging, "sources")
+        dll = win64.compile_dll(sorted(sources.glob("*.c")), [sources],
+                                Path(staging, f"{identifier}.dll"), compiler)
+        _write_fmu(fmu_file, {**kept, member: dll.read_bytes()})
+
+
+def build(models_dir: str | Path) -> list[Path]:
+    """Build the FMI 3.0 native FMUs and their SSP package into ``models_dir``/native/3.0, and
+    add the win64 binary to them and to the FMI 2.0 native FMUs (built before) when MinGW-w64
+    is installed; return the paths written (controller, plant, SSP)."""
+    from fiac.ssp import SSP_NAME, write_ssp
+
+    models_dir = Path(models_dir)
+    output = models_dir / NATIVE_DIR
+    output.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="fiac_native3_") as staging:
+        generated = Path(staging, "generated")
+        generate(generated)
+        for fmu in (CONTROLLER, PLANT):
+            (generated / f"fmi3_{MODELS[fmu][1]}.c").write_text(c_source(fmu), encoding="utf-8")
+        fmus = {fmu: build_fmu_file(fmu, generated, Path(staging), output)
+                for fmu in (CONTROLLER, PLANT)}
+    compiler = win64.mingw_compiler()
+    if compiler is None:
+        print(win64.skip_message(), file=sys.stderr)
+    else:
+        for version, folder in (("2.0", models_dir / build_native.NATIVE_DIR), ("3.0", output)):
+            for fmu in (CONTROLLER, PLANT):
+                add_win64_binary(folder / f"{MODELS[fmu][0]}.fmu", version, compiler)
+    return [fmus[CONTROLLER], fmus[PLANT],
+            write_ssp(fmus[PLANT], fmus[CONTROLLER], output / SSP_NAME)]
