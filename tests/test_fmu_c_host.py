@@ -1,35 +1,27 @@
-"""The FMUs in a non-Python host: tests/c_host/fmi2_host.c, compiled with gcc and run in its
-own process with the environment of :func:`fiac.hostenv.host_environment`."""
+"""The pythonfmu FMUs in a non-Python host: tests/c_host/fmi2_host.c, compiled with gcc and run
+in its own process with the environment of :func:`fiac.hostenv.host_environment`."""
 
 from __future__ import annotations
 
 import csv
 import os
-import shutil
 import subprocess
 from pathlib import Path
 
 import pytest
+from c_host.toolchain import INSTALL_GCC, compile_program, gcc
 
 from fiac.hostenv import format_environment, host_environment, libpython_path
 
-HOST_SOURCE = Path(__file__).parent / "c_host" / "fmi2_host.c"
 STOP_TIME = 2.0
 H = 1e-3
 
 
 @pytest.fixture(scope="module")
-def host(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The compiled C host (the tests are skipped without gcc)."""
-    gcc = shutil.which("gcc")
-    if gcc is None:
-        pytest.skip("gcc is not installed")
-    executable = tmp_path_factory.mktemp("c_host") / "fmi2_host"
-    result = subprocess.run([gcc, "-std=c99", "-Wall", "-Wextra", "-Werror", "-O2",
-                             "-o", str(executable), str(HOST_SOURCE), "-ldl"],
-                            capture_output=True, text=True, timeout=120)
-    assert result.returncode == 0, result.stderr
-    return executable
+def host(tmp_path_factory: pytest.TempPathFactory, harness) -> Path:
+    """The compiled C host (skipped without gcc, a failure under CI)."""
+    harness.require_tool(gcc() is not None, "gcc is not installed", INSTALL_GCC)
+    return compile_program("fmi2_host", tmp_path_factory.mktemp("c_host") / "fmi2_host")
 
 
 def _run(host: Path, fmus: dict, output: Path, env: dict[str, str]) -> subprocess.CompletedProcess:
@@ -47,7 +39,8 @@ def test_closed_loop_in_a_c_host_matches_fmpy(host, fmus, new_instance, harness,
     steps = round(STOP_TIME / H)
     assert f"{steps} steps" in result.stderr
     with output.open() as file:
-        rows = [tuple(float(v) for v in row.values()) for row in csv.DictReader(file)]
+        rows = [tuple(float(row[name]) for name in ("time", "x1", "x2", "zeta", "u"))
+                for row in csv.DictReader(file)]
     assert len(rows) == steps + 1
 
     reference = harness.closed_loop(new_instance("plant"), new_instance("controller"),

@@ -1,284 +1,257 @@
 /*
  * A minimal FMI 2.0 co-simulation host in C: the closed loop FIACPlant -> FIACController.
  *
- * Usage: fmi2_host PLANT_DIR CONTROLLER_DIR STOP_TIME STEP_SIZE OUTPUT_CSV
+ * Usage: fmi2_host [-s NAME=VALUE]... PLANT_DIR CONTROLLER_DIR STOP_TIME STEP_SIZE [OUTPUT_CSV]
  *
- * PLANT_DIR and CONTROLLER_DIR are extracted FMUs. For each, the host reads the GUID and the
- * value references it needs from modelDescription.xml, dlopens
- * binaries/linux64/<modelIdentifier>.so and instantiates it with the resources URI. It then
- * runs setup/enter/exit initialisation (the controller sees the plant's x(t0) before it
- * leaves initialisation), steps the loop in Gauss-Seidel order (plant over [t, t+h] with u(t),
- * then the controller given x(t+h)), writes t, x1, x2, zeta, u per communication point,
- * and terminates, frees and dlcloses both. Any status other than fmi2OK ends the run with
- * exit status 1 (after fmi2Fatal nothing more is called on the instance).
+ * PLANT_DIR and CONTROLLER_DIR are extracted FMUs (fmi2_fmu.c loads them). Each -s sets a
+ * parameter of whichever FMU declares it, in initialisation mode. The host then initialises
+ * both (the controller sees the plant's x(t0) before it leaves initialisation) and steps the
+ * loop in the fiac master's Gauss-Seidel order: at t_k = k h the plant steps over [t_k, t_k + h]
+ * with u(t_k), the controller is given x(t_k + h) and steps over the same interval. Every input
+ * of one FMU is connected to the output of the other with its name. OUTPUT_CSV, if given, gets
+ * time and every output of the plant and of the controller (model-description order, %.17g) at
+ * every communication point. Without it nothing is written per step, and the loop's wall time
+ * is what stderr reports: "N steps to t = T in S s (... µs per step, real-time factor R)".
  *
- * pythonfmu's binary embeds Python without linking libpython: run with LD_PRELOAD set to the
- * interpreter's libpython, PYTHONHOME and an empty PYTHONPATH (see fiac.hostenv).
+ * Any status other than fmi2OK ends the run with exit status 1. The instances are then freed as
+ * FMI 2.0 allows (terminated first if they were stepping), except after fmi2Fatal, when nothing
+ * more is called on the instance and its library stays loaded.
+ *
+ * Native FMUs need nothing else. pythonfmu's binary embeds Python without linking libpython:
+ * run it with LD_PRELOAD set to the interpreter's libpython, PYTHONHOME and an empty PYTHONPATH
+ * (see fiac.hostenv).
  */
 
 #define _POSIX_C_SOURCE 200809L
 
-#include <dlfcn.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
-/* ---- The FMI 2.0 types and functions used here (fmi2TypesPlatform.h, fmi2FunctionTypes.h). */
+#include "fmi2_fmu.h"
 
-typedef void *fmi2Component;
-typedef void *fmi2ComponentEnvironment;
-typedef unsigned int fmi2ValueReference;
-typedef double fmi2Real;
-typedef int fmi2Boolean;
-typedef const char *fmi2String;
-typedef enum { fmi2OK, fmi2Warning, fmi2Discard, fmi2Error, fmi2Fatal, fmi2Pending } fmi2Status;
-typedef enum { fmi2ModelExchange, fmi2CoSimulation } fmi2Type;
+enum { MAX_PORTS = 64 };
 
-typedef void (*fmi2CallbackLogger)(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String,
-                                   fmi2String, ...);
-typedef void *(*fmi2CallbackAllocateMemory)(size_t, size_t);
-typedef void (*fmi2CallbackFreeMemory)(void *);
-typedef void (*fmi2StepFinished)(fmi2ComponentEnvironment, fmi2Status);
-
+/* One FMU of the loop: its instance and the value references of its inputs and outputs. */
 typedef struct {
-    fmi2CallbackLogger logger;
-    fmi2CallbackAllocateMemory allocateMemory;
-    fmi2CallbackFreeMemory freeMemory;
-    fmi2StepFinished stepFinished;
-    fmi2ComponentEnvironment componentEnvironment;
-} fmi2CallbackFunctions;
-
-typedef fmi2Component (*Instantiate)(fmi2String, fmi2Type, fmi2String, fmi2String,
-                                     const fmi2CallbackFunctions *, fmi2Boolean, fmi2Boolean);
-typedef void (*FreeInstance)(fmi2Component);
-typedef fmi2Status (*SetupExperiment)(fmi2Component, fmi2Boolean, fmi2Real, fmi2Real,
-                                      fmi2Boolean, fmi2Real);
-typedef fmi2Status (*ComponentFunction)(fmi2Component);
-typedef fmi2Status (*GetSetReal)(fmi2Component, const fmi2ValueReference *, size_t, fmi2Real *);
-typedef fmi2Status (*DoStep)(fmi2Component, fmi2Real, fmi2Real, fmi2Boolean);
-
-/* ---- One loaded FMU. */
-
-typedef struct {
-    const char *name;
-    void *library;
+    Fmu fmu;
+    Log log;
     fmi2Component component;
-    int fatal;
-    Instantiate instantiate;
-    FreeInstance freeInstance;
-    SetupExperiment setupExperiment;
-    ComponentFunction enterInitializationMode, exitInitializationMode, terminate;
-    GetSetReal getReal, setReal;
-    DoStep doStep;
-} Fmu;
+    int stepping, fatal;
+    fmi2ValueReference outputs[MAX_PORTS], inputs[MAX_PORTS];
+    int n_outputs, n_inputs;
+    /* inputs[i] is fed from the other FMU's output number sources[i]. */
+    int sources[MAX_PORTS];
+    fmi2Real values[MAX_PORTS];
+} Node;
 
-static void logger(fmi2ComponentEnvironment env, fmi2String instance, fmi2Status status,
-                   fmi2String category, fmi2String message, ...) {
-    static const char *labels[] = {"OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING"};
-    va_list args;
-    (void)env;
-    fprintf(stderr, "[%s] %s (%s): ", status <= fmi2Pending ? labels[status] : "?",
-            instance ? instance : "", category ? category : "");
-    va_start(args, message);
-    vfprintf(stderr, message ? message : "", args);
-    va_end(args);
-    fputc('\n', stderr);
-}
-
-static const fmi2CallbackFunctions callbacks = {logger, calloc, free, NULL, NULL};
-
-static char *read_file(const char *path) {
-    FILE *file = fopen(path, "rb");
-    char *text;
-    long size;
-    if (!file) return NULL;
-    fseek(file, 0, SEEK_END);
-    size = ftell(file);
-    rewind(file);
-    text = malloc((size_t)size + 1);
-    if (text && fread(text, 1, (size_t)size, file) != (size_t)size) {
-        free(text);
-        text = NULL;
-    }
-    if (text) text[size] = '\0';
-    fclose(file);
-    return text;
-}
-
-/* The value of attribute `attribute` in the first element after `anchor` (or the whole text). */
-static int find_attribute(const char *xml, const char *anchor, const char *attribute,
-                          char *value, size_t size) {
-    char key[128];
-    const char *start = anchor ? strstr(xml, anchor) : xml, *end;
-    if (!start) return 0;
-    snprintf(key, sizeof key, " %s=\"", attribute);
-    start = strstr(start, key);
-    if (!start) return 0;
-    start += strlen(key);
-    end = strchr(start, '"');
-    if (!end || (size_t)(end - start) >= size) return 0;
-    memcpy(value, start, (size_t)(end - start));
-    value[end - start] = '\0';
-    return 1;
-}
-
-static int value_reference(const char *xml, const char *variable, fmi2ValueReference *vr) {
-    char anchor[160], text[32];
-    snprintf(anchor, sizeof anchor, "<ScalarVariable name=\"%s\"", variable);
-    if (!find_attribute(xml, anchor, "valueReference", text, sizeof text)) {
-        fprintf(stderr, "no variable %s in the model description\n", variable);
-        return 0;
-    }
-    *vr = (fmi2ValueReference)strtoul(text, NULL, 10);
-    return 1;
-}
-
-static void *symbol(Fmu *fmu, const char *name) {
-    void *address = dlsym(fmu->library, name);
-    if (!address) fprintf(stderr, "%s: missing %s\n", fmu->name, name);
-    return address;
-}
-
-/* Load and instantiate the FMU extracted in `directory`; read the value references of names. */
-static int load(Fmu *fmu, const char *directory, const char **names, fmi2ValueReference *vrs,
-                int count) {
-    char path[4096], guid[128], identifier[128], uri[4200];
-    char *xml;
-    int i, ok;
-    snprintf(path, sizeof path, "%s/modelDescription.xml", directory);
-    xml = read_file(path);
-    if (!xml) {
-        fprintf(stderr, "cannot read %s\n", path);
-        return 0;
-    }
-    ok = find_attribute(xml, "<fmiModelDescription", "guid", guid, sizeof guid) &&
-         find_attribute(xml, "<CoSimulation", "modelIdentifier", identifier, sizeof identifier);
-    for (i = 0; ok && i < count; i++) ok = value_reference(xml, names[i], &vrs[i]);
-    free(xml);
-    if (!ok) return 0;
-
-    snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", directory, identifier);
-    fmu->library = dlopen(path, RTLD_NOW | RTLD_LOCAL);
-    if (!fmu->library) {
-        fprintf(stderr, "dlopen %s: %s\n", path, dlerror());
-        return 0;
-    }
-    fmu->instantiate = (Instantiate)symbol(fmu, "fmi2Instantiate");
-    fmu->freeInstance = (FreeInstance)symbol(fmu, "fmi2FreeInstance");
-    fmu->setupExperiment = (SetupExperiment)symbol(fmu, "fmi2SetupExperiment");
-    fmu->enterInitializationMode =
-        (ComponentFunction)symbol(fmu, "fmi2EnterInitializationMode");
-    fmu->exitInitializationMode =
-        (ComponentFunction)symbol(fmu, "fmi2ExitInitializationMode");
-    fmu->terminate = (ComponentFunction)symbol(fmu, "fmi2Terminate");
-    fmu->getReal = (GetSetReal)symbol(fmu, "fmi2GetReal");
-    fmu->setReal = (GetSetReal)symbol(fmu, "fmi2SetReal");
-    fmu->doStep = (DoStep)symbol(fmu, "fmi2DoStep");
-    if (!fmu->instantiate || !fmu->freeInstance || !fmu->setupExperiment ||
-        !fmu->enterInitializationMode || !fmu->exitInitializationMode || !fmu->terminate ||
-        !fmu->getReal || !fmu->setReal || !fmu->doStep)
-        return 0;
-
-    snprintf(uri, sizeof uri, "file://%s/resources", directory);
-    fmu->component = fmu->instantiate(fmu->name, fmi2CoSimulation, guid, uri, &callbacks, 0, 1);
-    if (!fmu->component) {
-        fprintf(stderr, "%s: fmi2Instantiate failed\n", fmu->name);
-        return 0;
-    }
-    return 1;
-}
-
-/* Report a status other than fmi2OK; remember fmi2Fatal (nothing may be called after it). */
-static int check(Fmu *fmu, const char *function, fmi2Status status) {
+static int check(Node *node, const char *function, fmi2Status status) {
     if (status == fmi2OK) return 1;
-    fprintf(stderr, "%s: %s returned status %d\n", fmu->name, function, (int)status);
-    if (status >= fmi2Error) fmu->fatal = 1;
+    fprintf(stderr, "%s: %s returned status %d\n", node->fmu.label, function, (int)status);
+    if (status == fmi2Fatal) node->fatal = 1;
     return 0;
 }
 
-/* fmi2Terminate and fmi2FreeInstance, unless the instance ended fatal. */
-static void unload(Fmu *fmu) {
-    if (fmu->component && !fmu->fatal) {
-        check(fmu, "fmi2Terminate", fmu->terminate(fmu->component));
-        if (!fmu->fatal) fmu->freeInstance(fmu->component);
+static int ports(Node *node, const char *causality, fmi2ValueReference *refs, int *count) {
+    int i;
+    *count = 0;
+    for (i = 0; i < node->fmu.count; i++) {
+        const Variable *variable = &node->fmu.variables[i];
+        if (strcmp(variable->causality, causality) != 0) continue;
+        if (strcmp(variable->type, "Real") != 0 || *count == MAX_PORTS) {
+            fprintf(stderr, "%s: %s %s is not one of at most %d Real ports\n", node->fmu.label,
+                    causality, variable->name, MAX_PORTS);
+            return 0;
+        }
+        refs[(*count)++] = variable->vr;
     }
-    /* After fmi2Fatal the instance is abandoned and its library stays loaded. */
-    if (fmu->library && !fmu->fatal) dlclose(fmu->library);
+    return 1;
 }
 
-enum { U, X1, X2, ZETA };
+/* Connect every input of `node` to the output of `other` with the same name. */
+static int connect(Node *node, const Node *other) {
+    int i, j, k = 0;
+    for (i = 0; i < node->fmu.count; i++) {
+        const Variable *input = &node->fmu.variables[i];
+        int found = -1;
+        if (strcmp(input->causality, "input") != 0) continue;
+        for (j = 0; j < other->fmu.count && found < 0; j++) {
+            const Variable *output = &other->fmu.variables[j];
+            if (strcmp(output->causality, "output") == 0 && strcmp(output->name, input->name) == 0)
+                found = j;
+        }
+        if (found < 0) {
+            fprintf(stderr, "%s: no output %s of the %s for its input\n", node->fmu.label,
+                    input->name, other->fmu.label);
+            return 0;
+        }
+        for (j = 0; j < other->n_outputs; j++)
+            if (other->outputs[j] == other->fmu.variables[found].vr) node->sources[k] = j;
+        k++;
+    }
+    return 1;
+}
+
+static int load(Node *node, const char *label, const char *directory) {
+    return fmu_load(&node->fmu, label, directory) &&
+           ports(node, "output", node->outputs, &node->n_outputs) &&
+           ports(node, "input", node->inputs, &node->n_inputs);
+}
+
+static int instantiate(Node *node) {
+    node->component = fmu_instantiate(&node->fmu, node->fmu.label, &node->log, 1);
+    if (!node->component) fprintf(stderr, "%s: fmi2Instantiate failed\n", node->fmu.label);
+    return node->component != NULL;
+}
+
+/* Give `node` its inputs from the outputs of `other`. */
+static int feed(Node *node, const Node *other) {
+    fmi2Real inputs[MAX_PORTS];
+    int i;
+    for (i = 0; i < node->n_inputs; i++) inputs[i] = other->values[node->sources[i]];
+    return check(node, "fmi2SetReal",
+                 node->fmu.setReal(node->component, node->inputs, (size_t)node->n_inputs,
+                                   inputs));
+}
+
+static int outputs(Node *node) {
+    return check(node, "fmi2GetReal",
+                 node->fmu.getReal(node->component, node->outputs, (size_t)node->n_outputs,
+                                   node->values));
+}
+
+/* Set NAME=VALUE on whichever of the two FMUs declares NAME as a parameter. */
+static int set_parameter(Node *nodes, const char *assignment) {
+    char name[64];
+    const char *equals = strchr(assignment, '=');
+    int i;
+    if (!equals || (size_t)(equals - assignment) >= sizeof name) {
+        fprintf(stderr, "-s takes NAME=VALUE, not '%s'\n", assignment);
+        return 0;
+    }
+    memcpy(name, assignment, (size_t)(equals - assignment));
+    name[equals - assignment] = '\0';
+    for (i = 0; i < 2; i++) {
+        const Variable *variable = fmu_variable(&nodes[i].fmu, name);
+        if (variable && strcmp(variable->causality, "parameter") == 0)
+            return check(&nodes[i], "fmi2Set",
+                         fmu_set_text(&nodes[i].fmu, nodes[i].component, variable, equals + 1));
+    }
+    fprintf(stderr, "no parameter %s in either FMU\n", name);
+    return 0;
+}
+
+static void write_header(FILE *out, const Node *nodes) {
+    int i, j;
+    fprintf(out, "time");
+    for (i = 0; i < 2; i++)
+        for (j = 0; j < nodes[i].fmu.count; j++)
+            if (strcmp(nodes[i].fmu.variables[j].causality, "output") == 0)
+                fprintf(out, ",%s", nodes[i].fmu.variables[j].name);
+    fputc('\n', out);
+}
+
+static void write_row(FILE *out, double t, const Node *nodes) {
+    int i, j;
+    fprintf(out, "%.17g", t);
+    for (i = 0; i < 2; i++)
+        for (j = 0; j < nodes[i].n_outputs; j++) fprintf(out, ",%.17g", nodes[i].values[j]);
+    fputc('\n', out);
+}
+
+/* Free the instance as FMI 2.0 allows from where it is; never after fmi2Fatal. */
+static void release(Node *node) {
+    if (node->component && !node->fatal) {
+        if (node->stepping)
+            check(node, "fmi2Terminate", node->fmu.terminate(node->component));
+        if (!node->fatal) node->fmu.freeInstance(node->component);
+    }
+    if (!node->fatal) fmu_unload(&node->fmu);
+}
+
+static double seconds(void) {
+    struct timespec now;
+    clock_gettime(CLOCK_MONOTONIC, &now);
+    return (double)now.tv_sec + 1e-9 * (double)now.tv_nsec;
+}
 
 int main(int argc, char **argv) {
-    static const char *plant_names[] = {"u", "x1", "x2", "zeta"};
-    static const char *controller_names[] = {"u", "x1", "x2"};
-    Fmu plant = {.name = "plant"}, controller = {.name = "controller"};
-    fmi2ValueReference pv[4], cv[3];
-    fmi2Real x[3], u, t = 0.0, stop, h;
-    FILE *out;
-    int ok, steps = 0;
+    Node nodes[2] = {{.log = LOG_INIT(&nodes[0].log)}, {.log = LOG_INIT(&nodes[1].log)}};
+    Node *plant = &nodes[0], *controller = &nodes[1];
+    const char *settings[64];
+    FILE *out = NULL;
+    double stop, h, t = 0.0, clock;
+    long k, n;
+    int i, ok, n_settings = 0, first = 1;
 
-    if (argc != 6) {
-        fprintf(stderr, "usage: %s PLANT_DIR CONTROLLER_DIR STOP_TIME STEP_SIZE OUTPUT_CSV\n",
-                argv[0]);
+    while (first + 1 < argc && strcmp(argv[first], "-s") == 0 && n_settings < 64) {
+        settings[n_settings++] = argv[first + 1];
+        first += 2;
+    }
+    if (argc - first != 4 && argc - first != 5) {
+        fprintf(stderr, "usage: %s [-s NAME=VALUE]... PLANT_DIR CONTROLLER_DIR STOP_TIME "
+                        "STEP_SIZE [OUTPUT_CSV]\n", argv[0]);
         return 2;
     }
-    stop = strtod(argv[3], NULL);
-    h = strtod(argv[4], NULL);
-    if (!(h > 0.0) || !(stop > 0.0)) {
+    stop = strtod(argv[first + 2], NULL);
+    h = strtod(argv[first + 3], NULL);
+    if (!(h > 0.0) || !(stop > 0.0) || !(stop / h < 1e12)) {
         fprintf(stderr, "STOP_TIME and STEP_SIZE must be positive\n");
         return 2;
     }
-    out = fopen(argv[5], "w");
-    if (!out) {
-        fprintf(stderr, "cannot write %s\n", argv[5]);
-        return 2;
+    n = (long)(stop / h + 0.5);
+    if (argc - first == 5) {
+        out = fopen(argv[first + 4], "w");
+        if (!out) {
+            fprintf(stderr, "cannot write %s\n", argv[first + 4]);
+            return 2;
+        }
     }
-    fprintf(out, "time,x1,x2,zeta,u\n");
-
-    ok = load(&plant, argv[1], plant_names, pv, 4) &&
-         load(&controller, argv[2], controller_names, cv, 3);
+    ok = load(plant, "plant", argv[first]) && load(controller, "controller", argv[first + 1]) &&
+         connect(plant, controller) && connect(controller, plant) && instantiate(plant) &&
+         instantiate(controller);
 
     /* Initialisation: plant first (x(t0) from its parameters), then the controller, whose
-     * u(t0) is computed from the plant's x(t0) in fmi2ExitInitializationMode. */
-    ok = ok && check(&plant, "fmi2SetupExperiment",
-                     plant.setupExperiment(plant.component, 0, 0.0, t, 1, stop));
-    ok = ok && check(&controller, "fmi2SetupExperiment",
-                     controller.setupExperiment(controller.component, 0, 0.0, t, 1, stop));
-    ok = ok && check(&plant, "fmi2EnterInitializationMode",
-                     plant.enterInitializationMode(plant.component));
-    ok = ok && check(&controller, "fmi2EnterInitializationMode",
-                     controller.enterInitializationMode(controller.component));
-    ok = ok && check(&plant, "fmi2ExitInitializationMode",
-                     plant.exitInitializationMode(plant.component));
-    ok = ok && check(&plant, "fmi2GetReal", plant.getReal(plant.component, &pv[X1], 3, x));
-    ok = ok && check(&controller, "fmi2SetReal",
-                     controller.setReal(controller.component, &cv[X1], 2, x));
-    ok = ok && check(&controller, "fmi2ExitInitializationMode",
-                     controller.exitInitializationMode(controller.component));
-    ok = ok && check(&controller, "fmi2GetReal",
-                     controller.getReal(controller.component, &cv[U], 1, &u));
-    if (ok) fprintf(out, "%.17g,%.17g,%.17g,%.17g,%.17g\n", t, x[0], x[1], x[2], u);
+     * outputs at t0 are computed from the plant's x(t0) in fmi2ExitInitializationMode. */
+    for (i = 0; ok && i < 2; i++)
+        ok = check(&nodes[i], "fmi2SetupExperiment",
+                   nodes[i].fmu.setupExperiment(nodes[i].component, 0, 0.0, 0.0, 1, stop)) &&
+             check(&nodes[i], "fmi2EnterInitializationMode",
+                   nodes[i].fmu.enterInitializationMode(nodes[i].component));
+    for (i = 0; ok && i < n_settings; i++) ok = set_parameter(nodes, settings[i]);
+    ok = ok && check(plant, "fmi2ExitInitializationMode",
+                     plant->fmu.exitInitializationMode(plant->component));
+    plant->stepping = ok;
+    ok = ok && outputs(plant) && feed(controller, plant) &&
+         check(controller, "fmi2ExitInitializationMode",
+               controller->fmu.exitInitializationMode(controller->component));
+    controller->stepping = ok;
+    ok = ok && outputs(controller) && feed(plant, controller);
+    if (out) {
+        write_header(out, nodes);
+        if (ok) write_row(out, t, nodes);
+    }
 
     /* The loop, Gauss-Seidel: plant over [t, t+h] with u(t), controller given x(t+h). */
-    while (ok && t < stop - 0.5 * h) {
-        ok = check(&plant, "fmi2SetReal", plant.setReal(plant.component, &pv[U], 1, &u)) &&
-             check(&plant, "fmi2DoStep", plant.doStep(plant.component, t, h, 1)) &&
-             check(&plant, "fmi2GetReal", plant.getReal(plant.component, &pv[X1], 3, x)) &&
-             check(&controller, "fmi2SetReal",
-                   controller.setReal(controller.component, &cv[X1], 2, x)) &&
-             check(&controller, "fmi2DoStep",
-                   controller.doStep(controller.component, t, h, 1)) &&
-             check(&controller, "fmi2GetReal",
-                   controller.getReal(controller.component, &cv[U], 1, &u));
-        t += h;
-        steps++;
-        if (ok) fprintf(out, "%.17g,%.17g,%.17g,%.17g,%.17g\n", t, x[0], x[1], x[2], u);
+    clock = seconds();
+    for (k = 0; ok && k < n; k++) {
+        t = (double)k * h;
+        ok = check(plant, "fmi2DoStep", plant->fmu.doStep(plant->component, t, h, fmi2True)) &&
+             outputs(plant) && feed(controller, plant) &&
+             check(controller, "fmi2DoStep",
+                   controller->fmu.doStep(controller->component, t, h, fmi2True)) &&
+             outputs(controller) && feed(plant, controller);
+        if (ok) t = (double)(k + 1) * h;
+        if (ok && out) write_row(out, t, nodes);
     }
-    fclose(out);
+    clock = seconds() - clock;
+    if (out) fclose(out);
 
-    unload(&controller);
-    unload(&plant);
-    if (ok) fprintf(stderr, "%d steps to t = %.17g\n", steps, t);
+    release(controller);
+    release(plant);
+    if (ok)
+        fprintf(stderr, "%ld steps to t = %.17g in %.6f s (%.3f us per step, real-time factor "
+                        "%.1f)\n", n, t, clock, clock / (double)n * 1e6, t / clock);
     return ok ? 0 : 1;
 }
