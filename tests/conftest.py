@@ -282,6 +282,13 @@ def fmu_paths(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
 
 
 @pytest.fixture(scope="session")
+def native_fmu_paths(fmu_paths: dict[str, Path]) -> dict[str, Path]:
+    """The native FMUs of the same build (``native/2.0/`` beside the pythonfmu ones)."""
+    folder = fmu_paths["plant"].parent / "native" / "2.0"
+    return {fmu: folder / path.name for fmu, path in fmu_paths.items()}
+
+
+@pytest.fixture(scope="session")
 def fmus(fmu_paths: dict[str, Path], tmp_path_factory: pytest.TempPathFactory) -> dict[str, Fmu]:
     """Both FMUs, extracted once: ``fmus["plant"]``, ``fmus["controller"]``."""
     return {fmu: Fmu(path, tmp_path_factory.mktemp(f"unzip_{fmu}"))

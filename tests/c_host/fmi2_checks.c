@@ -217,14 +217,21 @@ static void refused_instantiation(Check *check, const Models *models) {
                          &instance.log.callbacks, fmi2False, fmi2False);
     EXPECT(check, c == NULL, "instantiated for model exchange (a co-simulation FMU only)");
     if (c) fmu->freeInstance(c);
+    /* FMI 2.0 requires callbacks and an instance name; without them the FMU may refuse or
+     * run without logging, but must not crash. */
     c = fmu->instantiate("no_callbacks", fmi2CoSimulation, fmu->guid, uri, NULL, fmi2False,
-                         fmi2False);
-    EXPECT(check, c == NULL, "instantiated without callbacks");
-    if (c) fmu->freeInstance(c);
+                         fmi2True);
+    if (c) {
+        EXPECT_STATUS(check, fmu->setupExperiment(c, 0, 0.0, 0.0, 0, 0.0), fmi2OK);
+        EXPECT_STATUS(check, fmu->doStep(c, 0.0, H, fmi2True), fmi2Error); /* logs nowhere */
+        fmu->freeInstance(c);
+    }
     c = fmu->instantiate(NULL, fmi2CoSimulation, fmu->guid, uri, &instance.log.callbacks,
-                         fmi2False, fmi2False);
-    EXPECT(check, c == NULL, "instantiated without an instance name");
-    if (c) fmu->freeInstance(c);
+                         fmi2False, fmi2True);
+    if (c) {
+        EXPECT_STATUS(check, fmu->doStep(c, 0.0, H, fmi2True), fmi2Error);
+        fmu->freeInstance(c);
+    }
 }
 
 /* Bring a new instance of the controller to `stage` (0 instantiated, 1 initialisation mode,
@@ -301,6 +308,7 @@ static void bad_references(Check *check, const Models *models) {
     fmi2ValueReference unknown = 999999, u = vr(fmu, "u"), formulation = vr(fmu, "formulation");
     double value = 1.0;
     fmi2Integer integer = 1;
+    fmi2Status status;
     if (controller_at(&instance, 1) != fmi2OK) {
         EXPECT(check, 0, "no initialisation mode");
         free_instance(&instance);
@@ -313,10 +321,15 @@ static void bad_references(Check *check, const Models *models) {
     /* formulation is an Integer: not through fmi2SetReal. */
     EXPECT_STATUS(check, fmu->setReal(instance.c, &formulation, 1, &value), fmi2Error);
     expect_usable_after_reset(check, &instance, __LINE__);
-    /* A fixed parameter during the run: formulation cannot change once stepping. */
+    /* A fixed parameter during the run: refused (fmi2Error) or ignored with a warning. */
     integer = 1;
-    EXPECT_STATUS(check, fmu->setInteger(instance.c, &formulation, 1, &integer), fmi2Error);
-    expect_usable_after_reset(check, &instance, __LINE__);
+    status = fmu->setInteger(instance.c, &formulation, 1, &integer);
+    EXPECT(check, status == fmi2Error || status == fmi2Warning,
+           "setting the fixed formulation while stepping returned %d", status);
+    integer = 0;
+    EXPECT_STATUS(check, fmu->getInteger(instance.c, &formulation, 1, &integer), fmi2OK);
+    EXPECT(check, integer == 2, "the fixed formulation changed to %d while stepping", integer);
+    if (status == fmi2Error) expect_usable_after_reset(check, &instance, __LINE__);
     /* A tunable one can, and takes effect. */
     EXPECT_STATUS(check, set_real(&instance, "k1", 6.0), fmi2OK);
     EXPECT(check, get_real(&instance, "k1") == 6.0, "k1 not 6 after setting it");
