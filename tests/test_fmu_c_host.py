@@ -1,5 +1,6 @@
-"""The pythonfmu FMUs in a non-Python host: tests/c_host/fmi2_host.c, compiled with gcc and run
-in its own process with the environment of :func:`fiac.hostenv.host_environment`."""
+"""Both FMU families in a non-Python host: tests/c_host/fmi2_host.c, compiled with gcc and run in
+its own process: the pythonfmu pair with the environment of
+:func:`fiac.hostenv.host_environment`, the native pair with an empty one."""
 
 from __future__ import annotations
 
@@ -81,3 +82,34 @@ def test_host_environment_without_a_shared_libpython(monkeypatch) -> None:
                         lambda name: "libpython3.11.a" if name == "LDLIBRARY" else None)
     with pytest.raises(RuntimeError, match="--enable-shared"):
         host_environment()
+
+
+@pytest.mark.parametrize(("settings", "parameters"), [
+    ([], {}),
+    (["-s", "disturbance_case=3", "-s", "k1=5"], {"disturbance_case": 3, "k1": 5.0}),
+])
+def test_native_loop_in_a_c_host_with_an_empty_environment(host, native_fmu_paths, harness,
+                                                           tmp_path, settings,
+                                                           parameters) -> None:
+    """No LD_PRELOAD, no PYTHONHOME, no PATH: the native FMUs need nothing. Every output of
+    both at every point is what the fiac master computes with them, bit for bit (same
+    binaries, same calls, same order)."""
+    from fiac.cosim import CoSimulation
+
+    directories = [harness.Fmu(native_fmu_paths[role], tmp_path / role).directory
+                   for role in ("plant", "controller")]
+    output = tmp_path / "native.csv"
+    result = subprocess.run([str(host), *settings, *directories, "20", "0.001", str(output)],
+                            capture_output=True, text=True, timeout=300, env={})
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "20000 steps to t = 20 " in result.stderr
+    with output.open() as file:
+        rows = list(csv.DictReader(file))
+    with CoSimulation(plant_fmu=native_fmu_paths["plant"],
+                      controller_fmu=native_fmu_paths["controller"]) as master:
+        reference = master.run(parameters, 20.0, 1e-3)
+    assert reference.ok
+    assert list(rows[0]) == list(reference.data.dtype.names)
+    assert len(rows) == len(reference.data) == 20001
+    for name in reference.data.dtype.names:
+        assert [float(row[name]) for row in rows] == reference.data[name].tolist(), name

@@ -46,7 +46,7 @@ def compile_program(name: str, output: Path, sanitize: bool = False) -> Path:
     """tests/c_host/NAME.c with the FMU loader (fmi2_fmu.c) into the executable ``output``."""
     flags = SANITIZERS if sanitize else ("-O2",)
     _run_gcc([*WARNINGS, *flags, f"-I{FMI_HEADERS}", "-o", str(output), str(HERE / f"{name}.c"),
-              str(HERE / "fmi2_fmu.c"), "-ldl"])
+              str(HERE / "fmi2_fmu.c"), "-ldl", "-lm"])
     return output
 
 
