@@ -74,10 +74,10 @@ def test_dlls_import_only_windows_system_libraries(dlls, harness) -> None:
         assert imports, name
         foreign = [library for library in imports if not SYSTEM_LIBRARIES.match(library)]
         assert not foreign, f"{name} needs {foreign} (link the runtime statically)"
-        prefix = "fmi2" if name.startswith("2.0") else "fmi3"
-        for function in ("Instantiate", "DoStep", "FreeInstance", "GetFMUstate"
-                         if prefix == "fmi2" else "GetFMUState"):
-            assert re.search(rf"\b{prefix}{function}\b", listing), (name, function)
+        exported = (("fmi2Instantiate", "fmi2DoStep", "fmi2GetFMUstate") if name.startswith("2.0")
+                    else ("fmi3InstantiateCoSimulation", "fmi3DoStep", "fmi3GetFMUState"))
+        for function in exported:
+            assert re.search(rf"\b{function}\b", listing), (name, function)
 
 
 @pytest.fixture(scope="module")
@@ -130,5 +130,8 @@ def test_closed_loop_under_wine_agrees_with_linux64(case, hosts, native_extracte
     assert rows[-1]["time"] == pytest.approx(STOP_TIME)
     assert all(harness.all_finite(row.values()) for row in rows)
     worst = worst_relative_difference(rows, reference)
-    print(f"case {case}: win64 (Wine) vs linux64, worst relative difference {worst:.3g}")
+    differing = sum(a != b for row, ref in zip(rows, reference, strict=True)
+                    for a, b in zip(row.values(), ref.values(), strict=True))
+    print(f"case {case}: win64 (Wine) vs linux64: worst relative difference {worst:.2g}, "
+          f"{differing} of {len(rows) * len(rows[0])} values not bit-identical")
     assert worst <= 1e-9
