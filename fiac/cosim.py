@@ -54,6 +54,7 @@ from fmpy.model_description import ModelDescription, ScalarVariable
 
 from fiac.core.errors import FiacError
 from fiac.core.parameters import BY_NAME, CONTROLLER, PLANT, signals
+from fiac.fmi3_slave import FMI2_TYPES, Fmi3Slave
 from fiac.simulate import (
     COLUMNS,
     CONTROLLER_OUTPUTS,
@@ -163,7 +164,8 @@ class _Fmu:
         if description.coSimulation is None:
             raise CosimError(f"{path} is not a co-simulation FMU")
         variables = {v.name: v for v in description.modelVariables}
-        outputs = tuple(v.name for v in description.modelVariables if v.causality == "output")
+        outputs = tuple(v.name for v in description.modelVariables
+                        if v.causality == "output" and not v.dimensions)  # FMI 3.0 arrays
         inputs = tuple(v.name for v in description.modelVariables if v.causality == "input")
         expected_outputs = PLANT_OUTPUTS if role == PLANT else CONTROLLER_OUTPUTS
         expected_inputs = tuple(s.name for s in signals(role, "input"))
@@ -182,7 +184,8 @@ class _Fmu:
     def instantiate(self) -> _Instance:
         """A new instance, logging on, its messages collected by the process-wide logger."""
         name = f"{self.role}{next(_INSTANCE_NUMBERS)}"
-        slave = FMU2Slave(guid=self.description.guid, unzipDirectory=str(self.directory),
+        kind = FMU2Slave if self.description.fmiVersion == "2.0" else Fmi3Slave
+        slave = kind(guid=self.description.guid, unzipDirectory=str(self.directory),
                           modelIdentifier=self.description.coSimulation.modelIdentifier,
                           instanceName=name)
         log = LOG.attach(name)
@@ -273,7 +276,7 @@ def _fmi_value(variable: ScalarVariable, value: object) -> float | int | bool:
     Boolean a bool or the integers 0 and 1; a bool is never taken for a number. Ranges are left
     to the FMU.
     """
-    kind = variable.type
+    kind = FMI2_TYPES.get(variable.type, variable.type)
     if kind == "Boolean":
         if isinstance(value, (bool, np.bool_)) or (isinstance(value, numbers.Integral)
                                                     and value in (0, 1)):
@@ -490,7 +493,7 @@ def _failure(instance: _Instance, error: FMICallException, t: float,
     text = "\n".join(logged) if logged else "(the FMU logged no message)"
     message = (f"t = {t:.10g} s: {error.function} of the {instance.fmu.role} returned "
                f"{status_label(error.status).lower()}: {text}")
-    end = t + step_size if error.function == "fmi2DoStep" else t
+    end = t + step_size if error.function in ("fmi2DoStep", "fmi3DoStep") else t
     for line in logged:
         found = VIOLATION_PATTERN.search(line)
         if found:
