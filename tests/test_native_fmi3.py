@@ -245,3 +245,26 @@ def test_event_mode_and_a_wrong_token_are_refused(native_extracted) -> None:
                       instanceName="token")
     with pytest.raises(Exception, match="Failed to instantiate"):
         wrong.instantiate(logMessage=lambda *_: None)
+
+
+def test_fiac_master_runs_fmi3_as_fmi2(native_builds) -> None:
+    """fiac.cosim drives the FMI 3.0 FMUs through fiac.fmi3_slave: the same result, and the
+    same one-line error for an invalid parameter (with FMI 3.0's function name)."""
+    from fiac.cosim import CoSimulation
+
+    results, failures = {}, {}
+    for version in ("2.0", "3.0"):
+        with CoSimulation(plant_fmu=native_builds[version, "plant"],
+                          controller_fmu=native_builds[version, "controller"]) as simulation:
+            results[version] = simulation.run({"disturbance_case": 2, "k1": 5.0}, 2.0, H)
+            failures[version] = simulation.run({"k0": -1.0}, 0.1, H)
+    two, three = results["2.0"], results["3.0"]
+    assert two.status == three.status == "ok" and len(three.data) == 2001
+    assert three.data.dtype == two.data.dtype
+    for name in two.data.dtype.names:
+        assert list(three.data[name]) == list(two.data[name]), name
+    assert failures["3.0"].status == "error"
+    assert "fmi3ExitInitializationMode of the controller returned error" in \
+        failures["3.0"].message
+    expected = f"parameter k0 = -1.0 is outside its allowed range {BY_NAME['k0'].range_text()}"
+    assert expected in failures["3.0"].message and expected in failures["2.0"].message
