@@ -111,7 +111,9 @@ def test_closed_loop_through_fmi3_equals_fmi2(case, native_extracted, fmi2_loops
     reference = fmi2_loops[case]
     assert rows[0].keys() == reference[0].keys()
     assert len(rows[0]) == 1 + sum(len(signals(n, "output")) for n in NAMES)
+    # Required: 1e-12 relative; measured: the same bits (one core behind two thin layers).
     assert worst_relative_difference(rows, reference) <= 1e-12
+    assert rows == reference
     # theta_hat is what the FMI 2.0 FMU reports only as its norm.
     weights = controller.get_array("theta_hat")
     assert len(weights) == NODES and any(weights)
