@@ -28,6 +28,7 @@ from fmpy.fmi2 import (
     fmi2CallbackFunctions,
     fmi2CallbackLoggerTYPE,
 )
+from fmpy.fmi3 import FMU3Slave
 from fmpy.logging import addLoggerProxy
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -59,8 +60,7 @@ class LogRecorder:
     def __post_init__(self) -> None:
         def logger(_env: object, _name: bytes, status: int, category: bytes | None,
                    message: bytes | None) -> None:
-            self.messages.append((status, (category or b"").decode(),
-                                  (message or b"").decode()))
+            self.log_message(None, status, category, message)
 
         self._logger = fmi2CallbackLoggerTYPE(logger)
         self.callbacks = fmi2CallbackFunctions()
@@ -68,6 +68,12 @@ class LogRecorder:
         self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         addLoggerProxy(byref(self.callbacks))
+
+
+    def log_message(self, _env: object, status: int, category: bytes | None,
+                    message: bytes | None) -> None:
+        """Record one message; FMI 3.0's logMessage callback (fmpy's FMU3Slave wraps it)."""
+        self.messages.append((status, (category or b"").decode(), (message or b"").decode()))
 
 
 SESSION_LOG = LogRecorder()
@@ -185,6 +191,45 @@ class Fmu:
         return Instance(self, name)
 
 
+class Instance3(Instance):
+    """One instantiated FMI 3.0 co-simulation FMU (fmpy's FMU3Slave), used like
+    :class:`Instance`; its messages go to :data:`SESSION_LOG` too."""
+
+    def __init__(self, fmu: Fmu3, name: str) -> None:
+        self.fmu = fmu
+        self.log = InstanceLog(f"{fmu.identifier} {name}: ")
+        self.slave = FMU3Slave(guid=fmu.description.guid, unzipDirectory=fmu.directory,
+                               modelIdentifier=fmu.identifier, instanceName=name)
+        self.slave.instantiate(loggingOn=True, logMessage=SESSION_LOG.log_message)
+        self.fatal = False
+        self.freed = False
+        self.initialized = False
+
+    def enter(self, t0: float = 0.0, **values: object) -> None:
+        """fmi3EnterInitializationMode at ``t0`` and set ``values``."""
+        self.call(self.slave.enterInitializationMode, None, t0)
+        self.set(**values)
+
+    def get_array(self, name: str) -> list[float]:
+        """Every value of the Float64 array variable ``name`` (one value reference)."""
+        variable = self.fmu.variables[name]
+        size = int(variable.dimensions[0].start)
+        return self.slave.getFloat64([variable.valueReference], nValues=size)
+
+
+class Fmu3(Fmu):
+    """One FMI 3.0 FMU, extracted once; :attr:`outputs` are its scalar outputs."""
+
+    def __init__(self, path: Path, directory: Path) -> None:
+        super().__init__(path, directory)
+        self.outputs = [v.name for v in self.description.modelVariables
+                        if v.causality == "output" and not v.dimensions]
+
+    def instance(self, name: str = "instance") -> Instance3:
+        """A new instance (fmi3InstantiateCoSimulation with logging on)."""
+        return Instance3(self, name)
+
+
 def start_loop(plant: Instance, controller: Instance, t0: float = 0.0,
                plant_values: Mapping[str, object] | None = None,
                controller_values: Mapping[str, object] | None = None) -> tuple[float, ...]:
@@ -282,13 +327,6 @@ def fmu_paths(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
 
 
 @pytest.fixture(scope="session")
-def native_fmu_paths(fmu_paths: dict[str, Path]) -> dict[str, Path]:
-    """The native FMUs of the same build (``native/2.0/`` beside the pythonfmu ones)."""
-    folder = fmu_paths["plant"].parent / "native" / "2.0"
-    return {fmu: folder / path.name for fmu, path in fmu_paths.items()}
-
-
-@pytest.fixture(scope="session")
 def fmus(fmu_paths: dict[str, Path], tmp_path_factory: pytest.TempPathFactory) -> dict[str, Fmu]:
     """Both FMUs, extracted once: ``fmus["plant"]``, ``fmus["controller"]``."""
     return {fmu: Fmu(path, tmp_path_factory.mktemp(f"unzip_{fmu}"))
@@ -346,6 +384,7 @@ def harness() -> object:
     class Harness:
         SESSION_LOG = SESSION_LOG
         Fmu = Fmu
+        Fmu3 = Fmu3
         Instance = Instance
         start_loop = staticmethod(start_loop)
         run_loop = staticmethod(run_loop)
@@ -412,9 +451,7 @@ def native_builds(fmu_paths: dict[str, Path]) -> dict[tuple[str, str], Path]:
 def native_extracted(native_builds: dict[tuple[str, str], Path],
                      tmp_path_factory: pytest.TempPathFactory) -> dict[tuple[str, str], object]:
     """The native FMUs of both versions, extracted once: ``(version, fmu)`` -> :class:`Fmu`
-    (FMI 2.0) or ``fmi3_support.Fmu3`` (FMI 3.0); both make instances with ``.instance()``."""
-    from fmi3_support import Fmu3
-
+    (FMI 2.0) or :class:`Fmu3` (FMI 3.0); both make instances with ``.instance()``."""
     return {(version, fmu): (Fmu3 if version == "3.0" else Fmu)(
                 path, tmp_path_factory.mktemp(f"native_{version}_{fmu}"))
             for (version, fmu), path in native_builds.items()}
