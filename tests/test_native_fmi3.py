@@ -5,9 +5,14 @@ one through FMI 2.0 (the same C core behind two layers: they must agree to 1e-12
 from __future__ import annotations
 
 import math
+import os
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
 
 import pytest
-from fmi3_support import DISCARD, ERROR, full_loop, worst_relative_difference
+from fmi3_support import DISCARD, ERROR, continue_loop, full_loop, worst_relative_difference
 from fmpy import read_model_description, simulate_fmu
 from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
@@ -17,7 +22,12 @@ from fiac.core.parameters import BY_NAME, for_fmu, signals
 from fiac.core.plant import FIACPlant
 from fiac.core.rbfnn import NODES
 
+sys.path.insert(0, str(Path(__file__).parent / "c_host"))
+
+import toolchain  # tests/c_host: gcc and its sanitizer flags
+
 H = 1e-3
+CHECKS = Path(__file__).parent / "fmi3_c" / "fmi3_checks.c"
 FMI3_TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}
 NAMES = ("plant", "controller")
 
@@ -144,21 +154,6 @@ def test_theta_hat_follows_the_python_core(native_extracted) -> None:
     controller.free()
 
 
-def _loop_rows(plant, controller, t0: float, steps: int) -> list[tuple[float, ...]]:
-    rows = []
-    for k in range(steps):
-        t = t0 + k * H
-        (u,) = controller.get("u")
-        plant.set(u=u)
-        assert plant.step(t, H) == 0
-        x1, x2 = plant.get("x1", "x2")
-        controller.set(x1=x1, x2=x2)
-        assert controller.step(t, H) == 0
-        rows.append((*plant.get("x1", "x2", "zeta"), *controller.get("u"),
-                     *controller.get_array("theta_hat")))
-    return rows
-
-
 def test_fmu_state_get_set_and_serialize(native_extracted) -> None:
     plant, controller = (native_extracted["3.0", n].instance(f"state_{n}") for n in NAMES)
     full_loop(plant, controller, 500, H)
@@ -166,11 +161,13 @@ def test_fmu_state_get_set_and_serialize(native_extracted) -> None:
              for name, instance in (("plant", plant), ("controller", controller))}
     serialized = {name: instance.slave.serializeFMUState(state)
                   for name, (instance, state) in saved.items()}
-    ahead = _loop_rows(plant, controller, 0.5, 300)
+    ahead = continue_loop(plant, controller, 0.5, 300, H)
+    weights = controller.get_array("theta_hat")
 
     for instance, state in saved.values():
         instance.slave.setFMUState(state)
-    assert _loop_rows(plant, controller, 0.5, 300) == ahead
+    assert continue_loop(plant, controller, 0.5, 300, H) == ahead
+    assert controller.get_array("theta_hat") == weights
 
     # Deserialised into fresh instances (initialised with other values, overwritten).
     fresh = {n: native_extracted["3.0", n].instance(f"fresh_{n}") for n in NAMES}
@@ -180,7 +177,8 @@ def test_fmu_state_get_set_and_serialize(native_extracted) -> None:
         state = fresh[name].slave.deserializeFMUState(data)
         fresh[name].slave.setFMUState(state)
         fresh[name].slave.freeFMUState(state)
-    assert _loop_rows(fresh["plant"], fresh["controller"], 0.5, 300) == ahead
+    assert continue_loop(fresh["plant"], fresh["controller"], 0.5, 300, H) == ahead
+    assert fresh["controller"].get_array("theta_hat") == weights
     for instance, state in saved.values():
         instance.slave.freeFMUState(state)
     for instance in (plant, controller, *fresh.values()):
@@ -214,7 +212,7 @@ def test_invalid_parameter_is_fmi3_error_with_a_message(fmu, name, value, native
             instance.set(x1=2.0, x2=0.1)
         instance.exit()
     assert raised.value.status == ERROR
-    text = instance.text(ERROR)
+    text = instance.log.text(ERROR)
     assert name in text and BY_NAME[name].range_text() in text, text
     instance.free()
 
@@ -226,7 +224,7 @@ def test_band_exit_is_fmi3_discard_and_outputs_stay_finite(native_extracted, har
     (upper,) = controller.get("b1_upper")
     controller.set(x1=upper + 1.0, x2=0.1)
     assert controller.step(0.01, H) == DISCARD
-    assert "x1" in controller.text(DISCARD), controller.text()
+    assert "x1" in controller.log.text(DISCARD), controller.log.text()
     after = controller.outputs()
     assert harness.all_finite(after.values()) and after == before
     assert harness.all_finite(controller.get_array("theta_hat"))
@@ -270,3 +268,25 @@ def test_fiac_master_runs_fmi3_as_fmi2(native_builds) -> None:
         failures["3.0"].message
     expected = f"parameter k0 = -1.0 is outside its allowed range {BY_NAME['k0'].range_text()}"
     assert expected in failures["3.0"].message and expected in failures["2.0"].message
+
+
+@pytest.mark.parametrize("fmu", NAMES)
+def test_fmi3_layer_from_c_under_sanitizers(fmu, native_builds, tmp_path, harness) -> None:
+    """tests/fmi3_c/fmi3_checks.c linked with the FMU's own sources/ (fmi3_cs.c and the model
+    it carries), under AddressSanitizer with leak detection and UndefinedBehaviorSanitizer."""
+    harness.require_tool(toolchain.gcc() is not None, "the C checks need gcc",
+                         toolchain.INSTALL_GCC)
+    with zipfile.ZipFile(native_builds["3.0", fmu]) as archive:
+        archive.extractall(tmp_path, [n for n in archive.namelist()
+                                      if n.startswith("sources/")])
+    sources = tmp_path / "sources"
+    program = tmp_path / "fmi3_checks"
+    build = subprocess.run(["gcc", *toolchain.WARNINGS, *toolchain.NO_CONTRACTION,
+                            *toolchain.SANITIZERS, f"-I{sources}", "-o", str(program),
+                            str(CHECKS), *map(str, sorted(sources.glob("*.c"))), "-lm"],
+                           capture_output=True, text=True, timeout=300)
+    assert build.returncode == 0, build.stderr
+    result = subprocess.run([str(program)], capture_output=True, text=True, timeout=300,
+                            env={**os.environ, **toolchain.SANITIZER_ENVIRONMENT})
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "FMI 3.0 layer checks passed" in result.stdout

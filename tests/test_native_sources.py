@@ -17,7 +17,7 @@ import zipfile
 from pathlib import Path
 
 import pytest
-from fmi3_support import Fmu3, full_loop
+from fmi3_support import full_loop
 from fmpy import read_model_description
 from fmpy.build import build_platform_binary
 
@@ -91,7 +91,7 @@ def test_fmpy_build_helper_rebuilds_an_identical_loop(version, cmake, native_bui
         assert (folder / "binaries" / LINUX_FOLDERS[version]
                 / f"{native_builds[version, name].stem}.so").is_file()
         fmu_path = _zip(folder, tmp_path / native_builds[version, name].name)
-        rebuilt[name] = (Fmu3 if version == "3.0" else harness.Fmu)(fmu_path,
+        rebuilt[name] = (harness.Fmu3 if version == "3.0" else harness.Fmu)(fmu_path,
                                                                    tmp_path / f"{name}_x")
     runs = []
     for fmus in (rebuilt, {n: native_extracted[version, n] for n in ("plant", "controller")}):

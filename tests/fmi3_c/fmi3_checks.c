@@ -1,0 +1,232 @@
+/*
+ * The FMI 3.0 layer of a native FMU (fmu_src/native/fmi3_cs.c), called from C: linked with the
+ * sources/ of one FMI 3.0 FMU (the model it carries defines FIAC_MODEL and FMI3_MODEL), so the
+ * same program checks the controller and the plant. tests/test_native_fmi3.py builds it with
+ * AddressSanitizer (leaks included) and UndefinedBehaviorSanitizer and expects exit status 0.
+ *
+ * Checked: the version; instantiation refused for a wrong token, for event mode and for model
+ * exchange; a loop of 200 steps with every output finite (the arrays and time included); the
+ * value counts of array variables; time and arrays cannot be set; Int32 and Boolean values;
+ * FMU state get/set, serialise and deserialise (into a new and into an existing state) with
+ * the same continuation; reset gives the same run again; an invalid parameter is fmi3Error with
+ * a message naming it; a non-finite input is fmi3Discard with the outputs kept; what the FMU
+ * does not provide is fmi3Error; a NULL instance is fmi3Error; everything freed.
+ */
+
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "fmi3Functions.h"
+#include "fmi3_model.h"
+#include "model.h"
+
+enum { STEPS = 200, MAX_VALUES = 256 };
+static const double H = 1e-3;
+
+typedef struct {
+    int count;
+    fmi3Status status;
+    char last[1024];
+} Log;
+
+static void log_message(fmi3InstanceEnvironment environment, fmi3Status status,
+                        fmi3String category, fmi3String message) {
+    Log *log = environment;
+    (void)category;
+    log->count++;
+    log->status = status;
+    snprintf(log->last, sizeof log->last, "%s", message ? message : "");
+}
+
+#define CHECK(condition)                                                          \
+    do {                                                                          \
+        if (!(condition)) {                                                       \
+            fprintf(stderr, "%s:%d: check failed: %s\n", __FILE__, __LINE__,      \
+                    #condition);                                                  \
+            return 0;                                                             \
+        }                                                                         \
+    } while (0)
+
+/* Every output (scalars, then the arrays) and time: how many values, into values[]. */
+static size_t read_outputs(fmi3Instance instance, double values[MAX_VALUES]) {
+    fmi3ValueReference references[64];
+    size_t i, n = 0, count = 0;
+    for (i = 0; i < FIAC_MODEL.variable_count; i++)
+        if (FIAC_MODEL.variables[i].causality == FIAC_OUTPUT) {
+            references[n++] = FIAC_MODEL.variables[i].value_reference;
+            count++;
+        }
+    for (i = 0; i < FMI3_MODEL.array_count; i++) {
+        references[n++] = FMI3_MODEL.arrays[i].value_reference;
+        count += FMI3_MODEL.arrays[i].length;
+    }
+    references[n++] = FMI3_MODEL.time_value_reference;
+    count++;
+    if (count > MAX_VALUES) return 0;
+    if (fmi3GetFloat64(instance, references, n, values, count) != fmi3OK) return 0;
+    return count;
+}
+
+static const FiacVariable *first(FiacCausality causality, FiacType type) {
+    size_t i;
+    for (i = 0; i < FIAC_MODEL.variable_count; i++)
+        if (FIAC_MODEL.variables[i].causality == causality &&
+            FIAC_MODEL.variables[i].type == type)
+            return &FIAC_MODEL.variables[i];
+    return NULL;
+}
+
+/* Enter initialisation at 0, give every input its start value, exit: 1 if all OK. */
+static int start(fmi3Instance instance) {
+    size_t i;
+    if (fmi3EnterInitializationMode(instance, fmi3False, 0.0, 0.0, fmi3False, 0.0) != fmi3OK)
+        return 0;
+    for (i = 0; i < FIAC_MODEL.variable_count; i++) {
+        const FiacVariable *v = &FIAC_MODEL.variables[i];
+        if (v->causality == FIAC_INPUT &&
+            fmi3SetFloat64(instance, &v->value_reference, 1, &v->start, 1) != fmi3OK)
+            return 0;
+    }
+    return fmi3ExitInitializationMode(instance) == fmi3OK;
+}
+
+/* `steps` steps from t0 with the inputs held; the outputs after the last into values. */
+static size_t run(fmi3Instance instance, double t0, int steps, double values[MAX_VALUES]) {
+    int k;
+    fmi3Boolean event, terminate, early;
+    double last = -1.0;
+    for (k = 0; k < steps; k++) {
+        if (fmi3DoStep(instance, t0 + k * H, H, fmi3True, &event, &terminate, &early, &last) !=
+                fmi3OK ||
+            event || terminate || early || last != t0 + k * H + H)
+            return 0;
+    }
+    return read_outputs(instance, values);
+}
+
+static int checks(void) {
+    Log log = {0, fmi3OK, ""};
+    const char *token = FMI3_MODEL.instantiation_token;
+    fmi3Instance instance, other;
+    fmi3FMUState state = NULL, copy = NULL;
+    double first_run[MAX_VALUES], values[MAX_VALUES], again[MAX_VALUES], nan = NAN;
+    unsigned char buffer[1 << 16];
+    size_t count, size = 0, i;
+    const FiacVariable *real, *integer = first(FIAC_PARAMETER, FIAC_INTEGER),
+                              *boolean = first(FIAC_PARAMETER, FIAC_BOOLEAN),
+                              *input = first(FIAC_INPUT, FIAC_REAL);
+    fmi3Int32 integer_value = -1;
+    fmi3Boolean boolean_value = fmi3False;
+    fmi3ValueReference time_vr = FMI3_MODEL.time_value_reference;
+
+    CHECK(strcmp(fmi3GetVersion(), "3.0") == 0);
+    CHECK(!fmi3InstantiateCoSimulation("wrong", "{not-this}", "", fmi3False, fmi3True,
+                                       fmi3False, fmi3False, NULL, 0, &log, log_message, NULL));
+    CHECK(log.count == 1 && log.status == fmi3Error && strstr(log.last, "instantiationToken"));
+    CHECK(!fmi3InstantiateCoSimulation("events", token, "", fmi3False, fmi3True, fmi3True,
+                                       fmi3False, NULL, 0, &log, log_message, NULL));
+    CHECK(strstr(log.last, "event mode"));
+    CHECK(!fmi3InstantiateModelExchange("me", token, "", fmi3False, fmi3True, &log,
+                                        log_message));
+
+    instance = fmi3InstantiateCoSimulation("checks", token, "", fmi3False, fmi3True, fmi3False,
+                                           fmi3True, NULL, 0, &log, log_message, NULL);
+    CHECK(instance && integer && input);
+    /* Int32 and Boolean parameters (the plant has no Boolean), in initialisation mode. */
+    CHECK(fmi3EnterInitializationMode(instance, fmi3False, 0.0, 0.0, fmi3False, 0.0) == fmi3OK);
+    CHECK(fmi3GetInt32(instance, &integer->value_reference, 1, &integer_value, 1) == fmi3OK);
+    CHECK(integer_value == (fmi3Int32)integer->start);
+    CHECK(fmi3SetInt32(instance, &integer->value_reference, 1, &integer_value, 1) == fmi3OK);
+    if (boolean) {
+        CHECK(fmi3GetBoolean(instance, &boolean->value_reference, 1, &boolean_value, 1) ==
+              fmi3OK);
+        CHECK(boolean_value == (boolean->start != 0.0));
+        CHECK(fmi3SetBoolean(instance, &boolean->value_reference, 1, &boolean_value, 1) ==
+              fmi3OK);
+    }
+    CHECK(fmi3Reset(instance) == fmi3OK);
+    CHECK(start(instance));
+
+    count = run(instance, 0.0, STEPS, first_run);
+    CHECK(count > 0);
+    for (i = 0; i < count; i++) CHECK(isfinite(first_run[i]));
+    CHECK(fabs(first_run[count - 1] - STEPS * H) < 1e-12); /* time */
+    if (FMI3_MODEL.array_count > 0) {
+        const Fmi3Array *array = &FMI3_MODEL.arrays[0];
+        CHECK(fmi3GetFloat64(instance, &array->value_reference, 1, values, 1) == fmi3Error);
+        CHECK(strstr(log.last, "nValues"));
+        CHECK(fmi3SetFloat64(instance, &array->value_reference, 1, values, array->length) ==
+              fmi3Error);
+    }
+    CHECK(fmi3SetFloat64(instance, &time_vr, 1, values, 1) == fmi3Error);
+    CHECK(strstr(log.last, "time"));
+
+    /* FMU state: the continuation from a saved state is the same, however it came back. */
+    CHECK(fmi3GetFMUState(instance, &state) == fmi3OK && state);
+    CHECK(fmi3SerializedFMUStateSize(instance, state, &size) == fmi3OK);
+    CHECK(size > 0 && size <= sizeof buffer);
+    CHECK(fmi3SerializeFMUState(instance, state, buffer, size) == fmi3OK);
+    CHECK(run(instance, STEPS * H, 20, values) == count);
+    CHECK(fmi3SetFMUState(instance, state) == fmi3OK);
+    CHECK(run(instance, STEPS * H, 20, again) == count);
+    CHECK(memcmp(values, again, count * sizeof(double)) == 0);
+    CHECK(fmi3DeserializeFMUState(instance, buffer, size, &copy) == fmi3OK && copy);
+    CHECK(fmi3SetFMUState(instance, copy) == fmi3OK);
+    CHECK(run(instance, STEPS * H, 20, again) == count);
+    CHECK(memcmp(values, again, count * sizeof(double)) == 0);
+    CHECK(fmi3DeserializeFMUState(instance, buffer, size, &copy) == fmi3OK);
+    CHECK(fmi3DeserializeFMUState(instance, buffer, size - 1, &copy) == fmi3Error);
+    CHECK(fmi3FreeFMUState(instance, &state) == fmi3OK && state == NULL);
+    CHECK(fmi3FreeFMUState(instance, &copy) == fmi3OK && copy == NULL);
+
+    /* A non-finite input: Discard, the outputs as they were. */
+    CHECK(read_outputs(instance, values) == count);
+    CHECK(fmi3SetFloat64(instance, &input->value_reference, 1, &nan, 1) == fmi3OK);
+    CHECK(fmi3DoStep(instance, (STEPS + 20) * H, H, fmi3True, NULL, NULL, NULL, NULL) ==
+          fmi3Discard);
+    CHECK(log.status == fmi3Discard && strstr(log.last, input->name));
+    CHECK(read_outputs(instance, again) == count);
+    CHECK(memcmp(values, again, count * sizeof(double)) == 0);
+
+    /* Reset: the same run again. */
+    CHECK(fmi3Reset(instance) == fmi3OK);
+    CHECK(start(instance));
+    CHECK(run(instance, 0.0, STEPS, again) == count);
+    CHECK(memcmp(first_run, again, count * sizeof(double)) == 0);
+    CHECK(fmi3Terminate(instance) == fmi3OK);
+
+    /* An invalid parameter: Error at the end of initialisation, with its name. */
+    real = NULL;
+    for (i = 0; i < FIAC_MODEL.variable_count && !real; i++)
+        if (FIAC_MODEL.variables[i].causality == FIAC_PARAMETER &&
+            FIAC_MODEL.variables[i].type == FIAC_REAL && FIAC_MODEL.variables[i].has_minimum)
+            real = &FIAC_MODEL.variables[i];
+    CHECK(real);
+    other = fmi3InstantiateCoSimulation("invalid", token, "", fmi3False, fmi3True, fmi3False,
+                                        fmi3False, NULL, 0, &log, log_message, NULL);
+    CHECK(other);
+    CHECK(fmi3EnterInitializationMode(other, fmi3False, 0.0, 0.0, fmi3False, 0.0) == fmi3OK);
+    values[0] = real->minimum - 1.0;
+    CHECK(fmi3SetFloat64(other, &real->value_reference, 1, values, 1) == fmi3OK);
+    CHECK(fmi3ExitInitializationMode(other) == fmi3Error);
+    CHECK(log.status == fmi3Error && strstr(log.last, real->name));
+    fmi3FreeInstance(other);
+
+    /* What this FMU does not provide. */
+    CHECK(fmi3EnterEventMode(instance) == fmi3Error);
+    CHECK(fmi3GetFloat32(instance, NULL, 0, NULL, 0) == fmi3OK);
+    CHECK(fmi3GetFloat32(instance, &time_vr, 1, NULL, 1) == fmi3Error);
+    CHECK(fmi3GetOutputDerivatives(instance, NULL, 0, NULL, NULL, 0) == fmi3Error);
+    CHECK(fmi3DoStep(NULL, 0.0, H, fmi3True, NULL, NULL, NULL, NULL) == fmi3Error);
+    CHECK(fmi3GetFloat64(NULL, &time_vr, 1, values, 1) == fmi3Error);
+    fmi3FreeInstance(instance);
+    fmi3FreeInstance(NULL);
+    return 1;
+}
+
+int main(void) {
+    if (!checks()) return 1;
+    printf("%s: FMI 3.0 layer checks passed\n", FIAC_MODEL.identifier);
+    return 0;
+}
