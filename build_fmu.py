@@ -9,6 +9,10 @@ modelDescription.xml written by pythonfmu is then completed from :mod:`fiac.core
 units and UnitDefinitions, min/max of the parameters, ModelStructure (output dependencies and
 InitialUnknowns), DefaultExperiment and the FMU-state capabilities. The SSP package holds both
 FMUs, their connections and one parameter set per case of Table 2 (:mod:`fiac.ssp`).
+
+The native C FMUs go to ``native/2.0/`` (FMI 2.0, :mod:`fmu_src.native.build_native`) and
+``native/3.0/`` (FMI 3.0, :mod:`fmu_src.native.fmi3_build`, which also adds the win64 binaries
+to both when MinGW-w64 is installed).
 """
 
 from __future__ import annotations
