@@ -66,20 +66,23 @@ def _zip(directory: Path, path: Path) -> Path:
 
 
 @pytest.mark.parametrize("fmu", ["plant", "controller"])
-@pytest.mark.parametrize("version", ["2.0", "3.0"])
-def test_sources_are_complete_and_listed(version, fmu, native_builds) -> None:
-    """Every C file in sources/ is compiled by what the FMU lists, every header is there."""
-    path = native_builds[version, fmu]
+def test_fmi3_build_description_lists_every_c_file(fmu, native_builds) -> None:
+    """FMI 3.0 lists the sources in sources/buildDescription.xml (FMI 2.0's SourceFiles are
+    tested in test_native_fmu.py): every C file carried, and the headers beside them."""
+    path = native_builds["3.0", fmu]
     description = read_model_description(str(path))
-    listed = description.buildConfigurations[0].sourceFileSets[0].sourceFiles
+    (configuration,) = description.buildConfigurations
+    assert configuration.modelIdentifier == path.stem
+    (file_set,) = configuration.sourceFileSets
+    assert file_set.language == "C99"
     with zipfile.ZipFile(path) as archive:
         names = archive.namelist()
     carried = {n.removeprefix("sources/") for n in names if n.startswith("sources/")}
-    assert {n for n in carried if n.endswith(".c")} == set(listed)
+    assert {n for n in carried if n.endswith(".c")} == set(file_set.sourceFiles)
+    assert {"buildDescription.xml", "fmi3Functions.h", "fmi3_model.h", "cosimulation.h",
+            "parameters.h"} <= carried
+    assert not {"fmi2_cs.c", "fmi2Functions.h"} & carried
     assert all(n.endswith((".c", ".h", ".xml")) for n in carried), carried
-    if version == "3.0":
-        assert "buildDescription.xml" in carried
-        assert description.buildConfigurations[0].modelIdentifier == path.stem
 
 
 @pytest.mark.parametrize("version", ["2.0", "3.0"])
