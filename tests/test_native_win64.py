@@ -4,6 +4,7 @@ The suite's C host (tests/c_host/, FMI 2.0) is cross-compiled with MinGW-w64 (te
 supplies the <dlfcn.h> MinGW lacks) and runs the win64 FMUs under Wine; its CSV is compared
 with the same host built with gcc running the linux64 binaries. MinGW's sin/cos (x87) and
 msvcrt's tan differ from glibc's by an ulp or two, so the two runs are close, not identical.
+The FMI 3.0 layer's C checks (tests/fmi3_c/) run under Wine as well.
 """
 
 from __future__ import annotations
@@ -135,3 +136,25 @@ def test_closed_loop_under_wine_agrees_with_linux64(case, hosts, native_extracte
     print(f"case {case}: win64 (Wine) vs linux64: worst relative difference {worst:.2g}, "
           f"{differing} of {len(rows) * len(rows[0])} values not bit-identical")
     assert worst <= 1e-9
+
+
+@pytest.mark.parametrize("fmu", ["plant", "controller"])
+def test_fmi3_layer_checks_under_wine(fmu, native_builds, tmp_path, harness) -> None:
+    """The C checks of the FMI 3.0 layer (tests/fmi3_c/fmi3_checks.c) built with MinGW-w64
+    from the FMU's own sources/ and run under Wine: the layer and the core behave the same
+    with msvcrt as with glibc (messages, NaN inputs, FMU state, reset)."""
+    harness.require_tool(win64.mingw_compiler() is not None and _wine() is not None,
+                         "the win64 test needs MinGW-w64 and Wine", INSTALL)
+    with zipfile.ZipFile(native_builds["3.0", fmu]) as archive:
+        archive.extractall(tmp_path, [n for n in archive.namelist()
+                                      if n.startswith("sources/")])
+    sources = tmp_path / "sources"
+    program = tmp_path / "fmi3_checks.exe"
+    build = _run([win64.mingw_compiler(), *toolchain.WARNINGS, *toolchain.NO_CONTRACTION,
+                  "-O2", "-static", f"-I{sources}", "-o", str(program),
+                  str(Path(__file__).parent / "fmi3_c" / "fmi3_checks.c"),
+                  *map(str, sorted(sources.glob("*.c"))), "-lm"])
+    assert build.returncode == 0, build.stderr
+    result = _run([_wine(), str(program)], env={**os.environ, "WINEDEBUG": "-all"})
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "FMI 3.0 layer checks passed" in result.stdout
