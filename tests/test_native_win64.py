@@ -20,11 +20,11 @@ from pathlib import Path
 
 import pytest
 
-sys.path.insert(0, str(Path(__file__).parent / "c_host"))
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "fmu_src" / "native"))
+from fmu_src.native import win64
 
-import toolchain
-import win64
+sys.path.insert(0, str(Path(__file__).parent / "c_host"))
+
+import toolchain  # tests/c_host
 
 HOST_DIR = Path(__file__).parent / "c_host"
 SHIM_DIR = Path(__file__).parent / "win64"
@@ -158,3 +158,19 @@ def test_fmi3_layer_checks_under_wine(fmu, native_builds, tmp_path, harness) -> 
     result = _run([_wine(), str(program)], env={**os.environ, "WINEDEBUG": "-all"})
     assert result.returncode == 0, result.stdout + result.stderr
     assert "FMI 3.0 layer checks passed" in result.stdout
+
+
+def test_build_without_mingw_says_so_in_one_line(tmp_path, monkeypatch, capsys) -> None:
+    """Without MinGW-w64 the build still writes the FMI 3.0 FMUs (Linux binary only) and says
+    in one line what it skipped and how to get it."""
+    from fmu_src.native import fmi3_build
+
+    monkeypatch.setattr(win64, "mingw_compiler", lambda: None)
+    paths = fmi3_build.build(tmp_path)
+    lines = capsys.readouterr().err.splitlines()
+    assert lines == [win64.skip_message()]
+    assert "win64" in lines[0] and "apt-get install gcc-mingw-w64-x86-64" in lines[0]
+    for path in paths[:2]:
+        with zipfile.ZipFile(path) as archive:
+            binaries = [n for n in archive.namelist() if n.startswith("binaries/")]
+        assert binaries == [f"binaries/x86_64-linux/{path.stem}.so"]
