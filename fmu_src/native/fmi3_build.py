@@ -33,8 +33,7 @@ from fmu_src.native.generate import MODELS, Variable, generate, guid, variables
 #: Where the FMUs go inside the models folder.
 NATIVE_DIR = Path("native") / "3.0"
 
-#: The FMI 3.0 layer and its headers (from fmpy's c-code folder), in place of FMI 2.0's.
-LAYER = ("fmi3_cs.c", "fmi3_model.h")
+#: The FMI 3.0 headers (from fmpy's c-code folder), in place of FMI 2.0's.
 FMI3_HEADERS = ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")
 
 #: The binary folder of the Linux binary (FMI 3.0, section 2.5.1.1).
@@ -200,10 +199,8 @@ def build_description(model_identifier: str, source_files: Sequence[str]) -> byt
 def source_files(fmu: str, generated: Path) -> dict[str, Path]:
     """Every file of one FMI 3.0 FMU's ``sources/``: the FMI 2.0 FMU's with the FMI 3.0 layer
     and headers in place of FMI 2.0's, and the generated FMI 3.0 table."""
-    files = {name: path for name, path in build_native.source_files(fmu, generated).items()
-             if name not in ("fmi2_cs.c", *build_native.FMI2_HEADERS)}
-    files.update({name: build_native.HERE / name for name in LAYER})
-    files.update({name: build_native.fmi_headers() / name for name in FMI3_HEADERS})
+    files = build_native.source_files(fmu, generated, "fmi3_cs.c", FMI3_HEADERS)
+    files["fmi3_model.h"] = build_native.HERE / "fmi3_model.h"
     files[f"fmi3_{MODELS[fmu][1]}.c"] = generated / f"fmi3_{MODELS[fmu][1]}.c"
     return files
 
@@ -250,9 +247,9 @@ def add_win64_binary(fmu_file: Path, version: str, compiler: str) -> None:
             names = [n for n in archive.namelist() if n.startswith("sources/")]
             archive.extractall(staging, names)
             kept = {n: archive.read(n) for n in archive.namelist() if n != member}
-        sources = Path(staging, "sources")
-        dll = win64.compile_dll(sorted(sources.glob("*.c")), [sources],
-                                Path(staging, f"{identifier}.dll"), compiler)
+        dll = Path(staging, f"{identifier}.dll")
+        build_native.compile_binary(Path(staging, "sources"), identifier, dll, compiler,
+                                    win64.FLAGS)
         _write_fmu(fmu_file, {**kept, member: dll.read_bytes()})
 
 

@@ -1,5 +1,6 @@
-"""Cross-compiling the native FMUs' Windows binaries with MinGW-w64 (Debian's
-``gcc-mingw-w64-x86-64``).
+"""The native FMUs' Windows binaries: cross-compiled with MinGW-w64 (Debian's
+``gcc-mingw-w64-x86-64``) by :func:`fmu_src.native.build_native.compile_binary` with
+:data:`FLAGS`.
 
 The DLL carries the C runtime parts MinGW would otherwise load from its own DLLs
 (``-static -static-libgcc``), so it imports only Windows system libraries (KERNEL32.dll,
@@ -10,9 +11,6 @@ contraction, no fast math.
 from __future__ import annotations
 
 import shutil
-import subprocess
-from collections.abc import Sequence
-from pathlib import Path
 
 #: The cross compiler and the Debian package that provides it.
 MINGW_GCC = "x86_64-w64-mingw32-gcc"
@@ -24,7 +22,7 @@ PLATFORM_FOLDERS = {"2.0": "win64", "3.0": "x86_64-windows"}
 
 #: Compiler flags of the DLL: the house C rules, then what makes it self-contained.
 FLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-ffp-contract=off",
-         "-fno-fast-math", "-shared", "-static", "-static-libgcc")
+         "-fno-fast-math", "-static", "-static-libgcc")
 
 
 def mingw_compiler() -> str | None:
@@ -36,21 +34,3 @@ def skip_message() -> str:
     """The one line a build prints when it cannot build the win64 binaries."""
     return (f"win64 binaries skipped: {MINGW_GCC} is not installed "
             f"(apt-get install {MINGW_PACKAGE})")
-
-
-def compile_dll(sources: Sequence[Path], include_dirs: Sequence[Path], output: Path,
-                compiler: str | None = None) -> Path:
-    """Compile ``sources`` into the self-contained Windows DLL ``output``; return its path.
-
-    Raises RuntimeError with the compiler's messages when the compilation fails.
-    """
-    compiler = compiler or mingw_compiler()
-    if compiler is None:
-        raise RuntimeError(skip_message())
-    output.parent.mkdir(parents=True, exist_ok=True)
-    command = [compiler, *FLAGS, *(f"-I{d}" for d in include_dirs), "-o", str(output),
-               *map(str, sources), "-lm"]
-    result = subprocess.run(command, capture_output=True, text=True, timeout=600)
-    if result.returncode != 0:
-        raise RuntimeError(f"{MINGW_GCC} failed for {output.name}:\n{result.stderr}")
-    return output
