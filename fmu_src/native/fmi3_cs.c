@@ -6,6 +6,8 @@
  *
  * Co-simulation only, without event mode, early return or intermediate update
  * (hasEventMode="false"): after fmi3ExitInitializationMode the instance is in Step Mode.
+ * time reads as the end of the last successful step, so from Step Mode on (the shared part's
+ * fiac_last_successful_time); it cannot be set.
  * Every other function of the standard is exported, logs why it is not available and returns
  * fmi3Error. */
 
