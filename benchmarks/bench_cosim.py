@@ -300,7 +300,7 @@ def tables(r: dict[str, float], repeats: int, load: str) -> str:
         f"{platform.python_version()}; load average before the run {load}; median of "
         f"{repeats} repeats (sweeps: best of {max(1, repeats // 2)}). 20 s at 1 ms, case 1.",
         "",
-        "| | what | pythonfmu | native | pythonfmu / native |",
+        "| | what | pythonfmu | native | native speed-up |",
         "|---|---|---|---|---|",
         f"| a, f | transport floor: fiac master, two do-nothing FMUs | {r['a']:.1f} µs/step | "
         f"{r['f']:.1f} µs/step | {r['a'] / r['f']:.2f} |",
@@ -316,8 +316,7 @@ def tables(r: dict[str, float], repeats: int, load: str) -> str:
         f"| | real-time factor of the C host loop | {r['i_python_rtf']:.0f} | "
         f"{r['i_native_rtf']:.0f} | |",
         f"| j | sweep, serial: {SWEEP_RUNS} runs of {SWEEP_STOP_TIME:g} s | "
-        f"{r['j_python']:.2f} runs/s | {r['j_native']:.2f} runs/s | "
-        f"{1 / r['j_ratio']:.2f} |",
+        f"{r['j_python']:.2f} runs/s | {r['j_native']:.2f} runs/s | {r['j_ratio']:.2f} |",
         "",
         "In-process, no FMI (pythonfmu's core is this code): closed loop (c) "
         f"{r['c']:.1f} µs/step; one controller step / plant step of the Python core (d) "
