@@ -88,7 +88,7 @@ def test_host_environment_without_a_shared_libpython(monkeypatch) -> None:
     ([], {}),
     (["-s", "disturbance_case=3", "-s", "k1=5"], {"disturbance_case": 3, "k1": 5.0}),
 ])
-def test_native_loop_in_a_c_host_with_an_empty_environment(host, native_fmu_paths, harness,
+def test_native_loop_in_a_c_host_with_an_empty_environment(host, native_fmus, native_fmu_paths,
                                                            tmp_path, settings,
                                                            parameters) -> None:
     """No LD_PRELOAD, no PYTHONHOME, no PATH: the native FMUs need nothing. Every output of
@@ -96,8 +96,7 @@ def test_native_loop_in_a_c_host_with_an_empty_environment(host, native_fmu_path
     binaries, same calls, same order)."""
     from fiac.cosim import CoSimulation
 
-    directories = [harness.Fmu(native_fmu_paths[role], tmp_path / role).directory
-                   for role in ("plant", "controller")]
+    directories = [native_fmus[role].directory for role in ("plant", "controller")]
     output = tmp_path / "native.csv"
     result = subprocess.run([str(host), *settings, *directories, "20", "0.001", str(output)],
                             capture_output=True, text=True, timeout=300, env={})

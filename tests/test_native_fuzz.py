@@ -39,8 +39,6 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
-import pytest
-
 TOLERANCE = 1e-12
 EXAMPLES = int(os.environ.get("FIAC_FUZZ_EXAMPLES", "300"))
 #: Shrinking a failure to the shortest sequence can take minutes: off unless asked for.
@@ -591,13 +589,6 @@ def _fuzz(plant_dir: str, controller_dir: str, examples: int, transcript_path: s
         phases=list(Phase) if SHRINK else [Phase.explicit, Phase.reuse, Phase.generate]))
     transcript.close()
     print(f"fuzz passed: {examples} call sequences of up to {STEPS_PER_SEQUENCE} calls")
-
-
-@pytest.fixture(scope="module")
-def native_fmus(native_fmu_paths, tmp_path_factory, harness):
-    """The native FMUs, extracted."""
-    return {role: harness.Fmu(path, tmp_path_factory.mktemp(f"fuzz_{role}"))
-            for role, path in native_fmu_paths.items()}
 
 
 if __name__ == "__main__":

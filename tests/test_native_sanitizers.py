@@ -30,7 +30,7 @@ FINDINGS = ("AddressSanitizer", "LeakSanitizer", "runtime error:", "UndefinedBeh
 
 
 @pytest.fixture(scope="module")
-def sanitized(native_fmu_paths: dict[str, Path], tmp_path_factory: pytest.TempPathFactory,
+def sanitized(native_fmus: dict[str, object], tmp_path_factory: pytest.TempPathFactory,
               harness) -> dict[str, Path]:
     """The sanitizer builds: ``host`` and ``checks`` executables, ``plant`` and ``controller``
     extracted FMUs whose binaries were compiled from their sources with the sanitizers."""
@@ -38,9 +38,8 @@ def sanitized(native_fmu_paths: dict[str, Path], tmp_path_factory: pytest.TempPa
     folder = tmp_path_factory.mktemp("sanitized")
     built = {name: compile_program(f"fmi2_{name}", folder / name, sanitize=True)
              for name in ("host", "checks")}
-    for role, path in native_fmu_paths.items():
-        unzipped = Path(harness.Fmu(path, folder / f"unzip_{role}").directory)
-        built[role] = rebuild_fmu(unzipped, folder / role, sanitize=True)
+    for role, fmu in native_fmus.items():
+        built[role] = rebuild_fmu(Path(fmu.directory), folder / role, sanitize=True)
     return built
 
 
@@ -116,12 +115,11 @@ def test_a_band_exit_during_the_run(sanitized) -> None:
     assert "fmi2DoStep returned status 2" in result.stderr
 
 
-def test_the_checks_pass_on_the_shipped_binaries(native_fmu_paths, harness, tmp_path) -> None:
+def test_the_checks_pass_on_the_shipped_binaries(native_fmus, harness, tmp_path) -> None:
     """The same checks without sanitizers, on the binaries the FMUs ship."""
     harness.require_tool(gcc() is not None, "gcc is not installed", INSTALL_GCC)
     checks = compile_program("fmi2_checks", tmp_path / "checks")
-    directories = [harness.Fmu(native_fmu_paths[role], tmp_path / role).directory
-                   for role in ("plant", "controller")]
+    directories = [native_fmus[role].directory for role in ("plant", "controller")]
     result = subprocess.run([str(checks), *directories], capture_output=True, text=True,
                             timeout=300, env={})
     assert result.returncode == 0, result.stdout + result.stderr
