@@ -439,19 +439,23 @@ def master_run(fmu_paths: dict[str, Path]) -> Iterable[Callable[..., object]]:
 
 
 @pytest.fixture(scope="session")
-def native_builds(fmu_paths: dict[str, Path]) -> dict[tuple[str, str], Path]:
-    """Both FMI versions of the native FMUs of the session's build (build_fmu.build writes
-    them to native/2.0 and native/3.0): ``(version, fmu)`` -> path, e.g. ``("3.0", "plant")``."""
-    root = fmu_paths["plant"].parent / "native"
-    return {(version, fmu): root / version / f"{script.stem}.fmu"
-            for version in ("2.0", "3.0") for fmu, script in build_fmu.SCRIPTS.items()}
+def native_builds(native_fmu_paths: dict[str, Path]) -> dict[tuple[str, str], Path]:
+    """Both FMI versions of the native FMUs of the session's build (native/2.0 and, beside
+    it, native/3.0): ``(version, fmu)`` -> path, e.g. ``("3.0", "plant")``."""
+    paths = {("2.0", fmu): path for fmu, path in native_fmu_paths.items()}
+    paths.update({("3.0", fmu): path.parents[1] / "3.0" / path.name
+                  for fmu, path in native_fmu_paths.items()})
+    return paths
 
 
 @pytest.fixture(scope="session")
-def native_extracted(native_builds: dict[tuple[str, str], Path],
+def native_extracted(native_builds: dict[tuple[str, str], Path], native_fmus: dict[str, Fmu],
                      tmp_path_factory: pytest.TempPathFactory) -> dict[tuple[str, str], object]:
     """The native FMUs of both versions, extracted once: ``(version, fmu)`` -> :class:`Fmu`
-    (FMI 2.0) or :class:`Fmu3` (FMI 3.0); both make instances with ``.instance()``."""
-    return {(version, fmu): (Fmu3 if version == "3.0" else Fmu)(
-                path, tmp_path_factory.mktemp(f"native_{version}_{fmu}"))
-            for (version, fmu), path in native_builds.items()}
+    (FMI 2.0, those of ``native_fmus``) or :class:`Fmu3` (FMI 3.0); both make instances with
+    ``.instance()``."""
+    extracted: dict[tuple[str, str], object] = {("2.0", fmu): f for fmu, f in native_fmus.items()}
+    extracted.update({("3.0", fmu): Fmu3(native_builds["3.0", fmu],
+                                         tmp_path_factory.mktemp(f"native_3.0_{fmu}"))
+                      for fmu in native_fmus})
+    return extracted
