@@ -4,7 +4,7 @@ The suite's C host (tests/c_host/, FMI 2.0) is cross-compiled with MinGW-w64 (te
 supplies the <dlfcn.h> MinGW lacks) and runs the win64 FMUs under Wine; its CSV is compared
 with the same host built with gcc running the linux64 binaries. MinGW's sin/cos (x87) and
 msvcrt's tan differ from glibc's by an ulp or two, so the two runs are close, not identical.
-The FMI 3.0 layer's C checks (tests/fmi3_c/) run under Wine as well.
+The FMI 3.0 DLLs pass the FMI 3.0 layer's C checks (tests/fmi3_c/) under Wine.
 """
 
 from __future__ import annotations
@@ -139,23 +139,31 @@ def test_closed_loop_under_wine_agrees_with_linux64(case, hosts, native_extracte
 
 
 @pytest.mark.parametrize("fmu", ["plant", "controller"])
-def test_fmi3_layer_checks_under_wine(fmu, native_builds, tmp_path, harness) -> None:
-    """The C checks of the FMI 3.0 layer (tests/fmi3_c/fmi3_checks.c) built with MinGW-w64
-    from the FMU's own sources/ and run under Wine: the layer and the core behave the same
-    with msvcrt as with glibc (messages, NaN inputs, FMU state, reset)."""
+def test_fmi3_dll_passes_the_layer_checks_under_wine(fmu, native_builds, tmp_path,
+                                                     harness) -> None:
+    """The C checks of the FMI 3.0 layer (tests/fmi3_c/fmi3_checks.c) against the shipped
+    x86_64-windows DLL under Wine: the program, built with MinGW-w64, takes every fmi3
+    function from that DLL (it links the FMU's sources without fmi3_cs.c, for the variable
+    tables only), so the DLL as shipped behaves with msvcrt as the Linux build with glibc."""
     harness.require_tool(win64.mingw_compiler() is not None and _wine() is not None,
                          "the win64 test needs MinGW-w64 and Wine", INSTALL)
-    with zipfile.ZipFile(native_builds["3.0", fmu]) as archive:
+    path = native_builds["3.0", fmu]
+    dll = f"binaries/{win64.PLATFORM_FOLDERS['3.0']}/{path.stem}.dll"
+    with zipfile.ZipFile(path) as archive:
         archive.extractall(tmp_path, [n for n in archive.namelist()
-                                      if n.startswith("sources/")])
+                                      if n.startswith("sources/") or n == dll])
     sources = tmp_path / "sources"
+    library = shutil.copy(tmp_path / dll, tmp_path / f"{path.stem}.dll")
     program = tmp_path / "fmi3_checks.exe"
+    tables = sorted(p for p in sources.glob("*.c") if p.name != "fmi3_cs.c")
     build = _run([win64.mingw_compiler(), *toolchain.WARNINGS, *toolchain.NO_CONTRACTION,
-                  "-O2", "-static", f"-I{sources}", "-o", str(program),
-                  str(Path(__file__).parent / "fmi3_c" / "fmi3_checks.c"),
-                  *map(str, sorted(sources.glob("*.c"))), "-lm"])
+                  "-O2", "-static-libgcc", f"-I{sources}", "-o", str(program),
+                  str(Path(__file__).parent / "fmi3_c" / "fmi3_checks.c"), *map(str, tables),
+                  str(library), "-lm"])
     assert build.returncode == 0, build.stderr
-    result = _run([_wine(), str(program)], env={**os.environ, "WINEDEBUG": "-all"})
+    listing = _run([_objdump() or "x86_64-w64-mingw32-objdump", "-p", str(program)]).stdout
+    assert f"DLL Name: {path.stem}.dll" in listing  # the fmi3 functions come from the DLL
+    result = _run([_wine(), str(program)], cwd=tmp_path, env={**os.environ, "WINEDEBUG": "-all"})
     assert result.returncode == 0, result.stdout + result.stderr
     assert "FMI 3.0 layer checks passed" in result.stdout
 
