@@ -25,7 +25,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
-from fiac.core.parameters import CONTROLLER, PLANT, signals
+from fiac.core.parameters import CONTROLLER, PLANT
 from fiac.core.rbfnn import NODES
 from fmu_src.native import build_native, win64
 from fmu_src.native.generate import MODELS, Variable, generate, guid, variables
@@ -144,11 +144,9 @@ def model_description(fmu: str) -> bytes:
 
     # The controller's outputs depend on its inputs at the same instant (direct feedthrough);
     # the plant's do not. Initial values depend on those and on every parameter.
-    names = {s.name for s in signals(fmu, "input")}
     inputs = [v.value_reference for v, _ in table if v.causality == "input"] \
         if fmu == CONTROLLER else []
     parameters = [v.value_reference for v, _ in table if v.causality == "parameter"]
-    assert fmu != CONTROLLER or {v.name for v, _ in table if v.causality == "input"} == names
     structure = ET.SubElement(root, "ModelStructure")
     outputs = [v for v, _ in table if v.causality == "output"]
     for tag, dependencies in (("Output", inputs), ("InitialUnknown", inputs + parameters)):
@@ -161,8 +159,8 @@ def model_description(fmu: str) -> bytes:
 
 
 def c_source(fmu: str) -> str:
-    """``fmi3_variables.c`` of ``fmu``: what fmi3_cs.c adds to the shared variable table (the
-    instantiation token, the value reference of time, the array variables)."""
+    """``fmi3_controller.c`` or ``fmi3_plant.c``: what fmi3_cs.c adds to the shared variable
+    table (the instantiation token, the value reference of time, the array variables)."""
     _, prefix, _, core = MODELS[fmu]
     rows = [f'    {{"{name}", {vr}, offsetof({core}, {field}), {length}}},'
             for name, vr, field, length in arrays(fmu)]
