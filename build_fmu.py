@@ -24,6 +24,10 @@ the staged ``resources/`` the way the binary loads it), completed from
 class to derive from the builder's (the host's) ``Fmi2Slave``, which is exactly the sharing the
 FMUs must not have. The SSP package holds both FMUs, their connections and one parameter set per
 case of Table 2 (:mod:`fiac.ssp`).
+
+The native C FMUs go to ``native/2.0/`` (FMI 2.0, :mod:`fmu_src.native.build_native`) and
+``native/3.0/`` (FMI 3.0, :mod:`fmu_src.native.fmi3_build`, which also adds the win64 binaries
+to both when MinGW-w64 is installed).
 """
 
 from __future__ import annotations
@@ -44,6 +48,7 @@ from xml.etree import ElementTree as ET
 from fiac.core.parameters import for_fmu, signals
 from fmu_src.native.build_native import NativeBuildError
 from fmu_src.native.build_native import build as build_native
+from fmu_src.native.fmi3_build import build as build_native_fmi3
 
 ROOT = Path(__file__).resolve().parent
 PACKAGE_DIR = ROOT / "fiac" / "core"
@@ -401,6 +406,7 @@ def build(output_dir: str | Path = "models") -> list[Path]:
     built.append(write_ssp(fmus["plant"], fmus["controller"], output_dir / SSP_NAME))
     built += build_container(fmus["plant"], fmus["controller"], output_dir)
     built += build_native(output_dir)  # models/native/2.0: the native FMUs and their SSP
+    built += build_native_fmi3(output_dir)  # models/native/3.0, and win64 binaries in both
     return built
 
 

@@ -29,6 +29,7 @@ from fmpy.fmi2 import (
     fmi2CallbackFunctions,
     fmi2CallbackLoggerTYPE,
 )
+from fmpy.fmi3 import FMU3Slave
 from fmpy.logging import addLoggerProxy
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -60,8 +61,7 @@ class LogRecorder:
     def __post_init__(self) -> None:
         def logger(_env: object, _name: bytes, status: int, category: bytes | None,
                    message: bytes | None) -> None:
-            self.messages.append((status, (category or b"").decode(),
-                                  (message or b"").decode()))
+            self.log_message(None, status, category, message)
 
         self._logger = fmi2CallbackLoggerTYPE(logger)
         self.callbacks = fmi2CallbackFunctions()
@@ -69,6 +69,12 @@ class LogRecorder:
         self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         addLoggerProxy(byref(self.callbacks))
+
+
+    def log_message(self, _env: object, status: int, category: bytes | None,
+                    message: bytes | None) -> None:
+        """Record one message; FMI 3.0's logMessage callback (fmpy's FMU3Slave wraps it)."""
+        self.messages.append((status, (category or b"").decode(), (message or b"").decode()))
 
 
 SESSION_LOG = LogRecorder()
@@ -186,6 +192,45 @@ class Fmu:
         return Instance(self, name)
 
 
+class Instance3(Instance):
+    """One instantiated FMI 3.0 co-simulation FMU (fmpy's FMU3Slave), used like
+    :class:`Instance`; its messages go to :data:`SESSION_LOG` too."""
+
+    def __init__(self, fmu: Fmu3, name: str) -> None:
+        self.fmu = fmu
+        self.log = InstanceLog(f"{fmu.identifier} {name}: ")
+        self.slave = FMU3Slave(guid=fmu.description.guid, unzipDirectory=fmu.directory,
+                               modelIdentifier=fmu.identifier, instanceName=name)
+        self.slave.instantiate(loggingOn=True, logMessage=SESSION_LOG.log_message)
+        self.fatal = False
+        self.freed = False
+        self.initialized = False
+
+    def enter(self, t0: float = 0.0, **values: object) -> None:
+        """fmi3EnterInitializationMode at ``t0`` and set ``values``."""
+        self.call(self.slave.enterInitializationMode, None, t0)
+        self.set(**values)
+
+    def get_array(self, name: str) -> list[float]:
+        """Every value of the Float64 array variable ``name`` (one value reference)."""
+        variable = self.fmu.variables[name]
+        size = int(variable.dimensions[0].start)
+        return self.slave.getFloat64([variable.valueReference], nValues=size)
+
+
+class Fmu3(Fmu):
+    """One FMI 3.0 FMU, extracted once; :attr:`outputs` are its scalar outputs."""
+
+    def __init__(self, path: Path, directory: Path) -> None:
+        super().__init__(path, directory)
+        self.outputs = [v.name for v in self.description.modelVariables
+                        if v.causality == "output" and not v.dimensions]
+
+    def instance(self, name: str = "instance") -> Instance3:
+        """A new instance (fmi3InstantiateCoSimulation with logging on)."""
+        return Instance3(self, name)
+
+
 def start_loop(plant: Instance, controller: Instance, t0: float = 0.0,
                plant_values: Mapping[str, object] | None = None,
                controller_values: Mapping[str, object] | None = None) -> tuple[float, ...]:
@@ -282,26 +327,26 @@ def all_finite(values: Iterable[float]) -> bool:
     return all(math.isfinite(v) for v in values)
 
 
-def require_optional(missing: str | None, install: str) -> None:
-    """Skip the calling test if an optional tool is missing (``missing`` says which and why),
-    with the command that installs it; with CI=true fail instead: CI installs every optional
-    tool (.ci/run), so such a skip there would hide a test that never ran."""
-    if missing is None:
+def require_tool(available: bool, reason: str, install: str) -> None:
+    """Skip the calling test (or module) when an optional tool is missing (``reason`` says
+    which and why), with the command that installs it; with CI=true fail instead: CI installs
+    every optional tool (.ci/run), so such a skip there would hide a test that never ran."""
+    if available:
         return
-    message = f"{missing}; install it with: {install}"
+    message = f"{reason}; install it with: {install}"
     if os.environ.get("CI") == "true":
         pytest.fail(f"CI=true and {message}", pytrace=False)
-    pytest.skip(message)
+    pytest.skip(message, allow_module_level=True)
 
 
 def optional_module(name: str, install: str) -> object:
-    """The module ``name``, imported, or :func:`require_optional`'s skip (failure in CI)
+    """The module ``name``, imported, or :func:`require_tool`'s skip (failure in CI)
     naming the import error (a missing package, or a shared library it cannot load)."""
     try:
         return importlib.import_module(name)
     except (ImportError, OSError) as error:
-        require_optional(f"{name} cannot be imported ({error})", install)
-        raise  # not reached: require_optional skipped or failed
+        require_tool(False, f"{name} cannot be imported ({error})", install)
+        raise  # not reached: require_tool skipped or failed
 
 
 @pytest.fixture(scope="session")
@@ -370,6 +415,7 @@ def harness() -> object:
     class Harness:
         SESSION_LOG = SESSION_LOG
         Fmu = Fmu
+        Fmu3 = Fmu3
         Instance = Instance
         start_loop = staticmethod(start_loop)
         run_loop = staticmethod(run_loop)
@@ -379,7 +425,7 @@ def harness() -> object:
         python_slave = staticmethod(python_slave)
         fmu_module = staticmethod(fmu_module)
         run_fmpy = staticmethod(run_fmpy)
-        require_optional = staticmethod(require_optional)
+        require_tool = staticmethod(require_tool)
         optional_module = staticmethod(optional_module)
         FATAL = FATAL
         DISCARD = DISCARD
@@ -426,16 +472,24 @@ def master_run(fmu_paths: dict[str, Path]) -> Iterable[Callable[..., object]]:
         yield run
 
 
-def require_module(name: str, install: str) -> object:
-    """The module ``name``, or a skip that names the command installing it; with CI=true a
-    failure instead (CI installs every optional tool the suite uses)."""
-    import importlib
-    import os
+@pytest.fixture(scope="session")
+def native_builds(native_fmu_paths: dict[str, Path]) -> dict[tuple[str, str], Path]:
+    """Both FMI versions of the native FMUs of the session's build (native/2.0 and, beside
+    it, native/3.0): ``(version, fmu)`` -> path, e.g. ``("3.0", "plant")``."""
+    paths = {("2.0", fmu): path for fmu, path in native_fmu_paths.items()}
+    paths.update({("3.0", fmu): path.parents[1] / "3.0" / path.name
+                  for fmu, path in native_fmu_paths.items()})
+    return paths
 
-    try:
-        return importlib.import_module(name)
-    except ImportError:
-        message = f"{name} is not installed: {install}"
-        if os.environ.get("CI") == "true":
-            pytest.fail(f"{message} (CI=true: optional tools must be installed)")
-        pytest.skip(message)
+
+@pytest.fixture(scope="session")
+def native_extracted(native_builds: dict[tuple[str, str], Path], native_fmus: dict[str, Fmu],
+                     tmp_path_factory: pytest.TempPathFactory) -> dict[tuple[str, str], object]:
+    """The native FMUs of both versions, extracted once: ``(version, fmu)`` -> :class:`Fmu`
+    (FMI 2.0, those of ``native_fmus``) or :class:`Fmu3` (FMI 3.0); both make instances with
+    ``.instance()``."""
+    extracted: dict[tuple[str, str], object] = {("2.0", fmu): f for fmu, f in native_fmus.items()}
+    extracted.update({("3.0", fmu): Fmu3(native_builds["3.0", fmu],
+                                         tmp_path_factory.mktemp(f"native_3.0_{fmu}"))
+                      for fmu in native_fmus})
+    return extracted

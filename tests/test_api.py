@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import ROOT, require_module
+from conftest import ROOT, optional_module
 
 import fiac
 from fiac import api
@@ -203,8 +203,8 @@ def test_the_readme_example_runs_as_written(default_models, capsys):
 
 def test_the_notebook_runs(default_models, tmp_path: Path):
     """examples/cases.ipynb, as committed (no outputs), executed in a fresh kernel."""
-    require_module("nbclient", "pip install 'fiac[test]' (nbclient, nbformat, ipykernel)")
-    require_module("ipykernel", "pip install 'fiac[test]' (nbclient, nbformat, ipykernel)")
+    optional_module("nbclient", "pip install 'fiac[test]' (nbclient, nbformat, ipykernel)")
+    optional_module("ipykernel", "pip install 'fiac[test]' (nbclient, nbformat, ipykernel)")
     import nbformat
     from nbclient import NotebookClient
 
@@ -233,7 +233,7 @@ def test_the_notebook_runs(default_models, tmp_path: Path):
 def test_an_optional_tool_skips_with_its_install_command_but_fails_under_ci(monkeypatch):
     monkeypatch.setenv("CI", "false")
     with pytest.raises(pytest.skip.Exception, match="pip install no-such-tool"):
-        require_module("no_such_tool_of_fiac", "pip install no-such-tool")
+        optional_module("no_such_tool_of_fiac", "pip install no-such-tool")
     monkeypatch.setenv("CI", "true")
     with pytest.raises(pytest.fail.Exception, match="CI=true"):
-        require_module("no_such_tool_of_fiac", "pip install no-such-tool")
+        optional_module("no_such_tool_of_fiac", "pip install no-such-tool")

@@ -14,10 +14,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import require_module
+from conftest import optional_module
 
-require_module("distributed", "pip install 'fiac[sweep]'")
-require_module("pyarrow", "pip install 'fiac[sweep]'")
+optional_module("distributed", "pip install 'fiac[sweep]'")
+optional_module("pyarrow", "pip install 'fiac[sweep]'")
 
 import pyarrow.csv as pacsv  # noqa: E402  (after the check that it is installed)
 import pyarrow.parquet as pq  # noqa: E402
@@ -291,7 +291,7 @@ def make_certificates(folder: Path) -> dict[str, Path]:
     files: what the scheduler, the worker and the client each present."""
     import datetime
 
-    require_module("cryptography", "pip install 'fiac[test]' (or: pip install cryptography)")
+    optional_module("cryptography", "pip install 'fiac[test]' (or: pip install cryptography)")
     from cryptography import x509
     from cryptography.hazmat.primitives import hashes, serialization
     from cryptography.hazmat.primitives.asymmetric import ec
