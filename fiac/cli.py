@@ -144,6 +144,9 @@ def command_crosscheck(args: argparse.Namespace) -> int:
     from fiac.crosscheck import write_crosscheck
     from fiac.validation import check_files
 
+    if args.fmi != 2:
+        raise CommandError("the FMI cross-check layout (fmus/2.0/cs/...) is written for FMI 2.0 "
+                           "FMUs: use --fmi 2")
     folder = models_folder(args.fmus, args.fmi, args.models)
     check_files("fiac", folder, args.fmi)
     reports = write_crosscheck(Path(args.directory), stop_time=args.stop_time,

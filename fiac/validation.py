@@ -35,7 +35,7 @@ FMU_FAMILIES = ("python", "native")
 #: FMI versions of the native family (the pythonfmu FMUs are FMI 2.0 only).
 FMI_VERSIONS = (2, 3)
 #: Engines that run the two FMUs themselves, and those that run the SSP package beside them.
-FMU_ENGINES, SSP_ENGINES = ("fiac",), ("fmpy-ssp", "libcosim")
+FMU_ENGINES, SSP_ENGINES = ("fiac",), ("fmpy-ssp", "libcosim", "ecos")
 
 
 class SettingsError(FiacError, ValueError):
@@ -147,10 +147,11 @@ def models_folder(fmus: str = "python", fmi: int = 2, models: str | Path | None 
 def check_files(engine: str, folder: Path, fmi: int = 2) -> None:
     """SettingsError unless ``folder`` holds what ``engine`` runs, each a readable zip archive:
     both FMUs for the fiac master, FIACLoop.ssp for the SSP engines (nothing for inprocess)."""
-    if engine in FMU_ENGINES and fmi != 2:
-        raise SettingsError(f"the {engine} master runs FMI 2.0 FMUs (fmpy's FMU2Slave): use "
-                            f"--fmi 2, or an SSP engine ({', '.join(SSP_ENGINES)}) for "
-                            f"FMI {fmi}.0")
+    if engine in SSP_ENGINES and fmi != 2:
+        raise SettingsError(f"the {engine} engine runs FIACLoop.ssp with FMI 2.0 FMUs only here "
+                            f"(fmpy's SSP master loads FMI 2.0 binaries only, libcosim 0.0.6 "
+                            f"crashed on FMI 3.0, ecos was not tried with it): use --fmi 2, or "
+                            f"the fiac master for FMI {fmi}.0")
     names = ((DEFAULT_PLANT_FMU.name, DEFAULT_CONTROLLER_FMU.name) if engine in FMU_ENGINES
              else (SSP_NAME,) if engine in SSP_ENGINES else ())
     for name in names:

@@ -106,7 +106,8 @@ def test_cases_and_compare(default_models):
     ({"stop_time": 0.0105, "step_size": 0.01}, "not a whole number of steps"),
     ({"output_interval": -1}, "the output interval must be a positive number"),
     ({"fmus": "c"}, "fmus = 'c': choose one of python, native"),
-    ({"fmus": "native", "fmi": 3}, "the fiac master runs FMI 2.0 FMUs"),
+    ({"fmus": "native", "fmi": 3, "engine": "libcosim"},
+     "the libcosim engine runs FIACLoop.ssp with FMI 2.0 FMUs only"),
     ({"engine": "nope"}, "unknown engine 'nope'"),
 ])
 def test_bad_settings_raise_before_any_fmu_is_loaded(arguments, text, monkeypatch):

@@ -194,8 +194,9 @@ def test_a_damaged_fmu_is_one_line(damage, text: str, models: str, tmp_path: Pat
 @pytest.mark.parametrize(("argv", "text"), [
     (["--fmus", "native"], "models/native/2.0/FIACPlant.fmu does not exist: build the FMUs "
                            "with `python build_fmu.py`"),
+    (["--fmus", "native", "--fmi", "3"], "models/native/3.0/FIACPlant.fmu does not exist"),
     (["--fmus", "native", "--fmi", "3", "--engine", "libcosim"],
-     "models/native/3.0/FIACLoop.ssp does not exist"),
+     "the libcosim engine runs FIACLoop.ssp with FMI 2.0 FMUs only"),
     (["--fmi", "3"], "the pythonfmu FMUs are FMI 2.0 only"),
 ])
 def test_the_fmu_family_names_its_files(argv: list[str], text: str, tmp_path: Path,
