@@ -4,7 +4,8 @@
 ``instantiate(loggingOn=, callbacks=)`` (FMI 2.0 callbacks: their logger receives the FMI 3.0
 messages with the instance name FMI 3.0's logger lacks), ``setupExperiment`` (kept for the
 next ``enterInitializationMode``, which FMI 3.0 gives the start and stop time), and
-``getReal``/``setReal``, ``getInteger``/``setInteger`` for Float64 and Int32. So the master
+``getReal``/``setReal``, ``getInteger``/``setInteger`` for Float64 and Int32, and the FMU-state
+calls ``getFMUstate``/``setFMUstate``/``freeFMUstate``. So the master
 runs the native FMI 3.0 FMUs (models/native/3.0/) with the loop it runs FMI 2.0 FMUs with.
 """
 
@@ -63,3 +64,13 @@ class Fmi3Slave(FMU3Slave):
 
     def setInteger(self, vr: list[int], values: list[int]) -> None:
         self.setInt32(vr, values)
+
+    def getFMUstate(self) -> object:
+        """fmi3GetFMUState (the master keeps the plant's state to locate a band exit)."""
+        return self.getFMUState()
+
+    def setFMUstate(self, state: object) -> None:
+        self.setFMUState(state)
+
+    def freeFMUstate(self, state: object) -> None:
+        self.freeFMUState(state)
