@@ -292,12 +292,17 @@ def _met(value: float, comparison: str, target: float) -> bool:
     return value <= target if comparison == "<=" else value >= target
 
 
+def load_average() -> str:
+    """The 1, 5 and 15 minute load averages of the machine."""
+    return ", ".join(f"{value:.2f}" for value in os.getloadavg())
+
+
 def tables(r: dict[str, float], repeats: int, load: str) -> str:
     """The Markdown tables of a measurement: both families side by side, then the goals."""
     rtf = STOP_TIME / (STEPS * 1e-6)
     lines = [
         f"Machine: {platform.machine()}, {os.cpu_count()} cores, {platform.system()}, Python "
-        f"{platform.python_version()}; load average before the run {load}; median of "
+        f"{platform.python_version()}; load average {load}; median of "
         f"{repeats} repeats (sweeps: best of {max(1, repeats // 2)}). 20 s at 1 ms, case 1.",
         "",
         "| | what | pythonfmu | native | native speed-up |",
@@ -323,6 +328,12 @@ def tables(r: dict[str, float], repeats: int, load: str) -> str:
         f"{r['d_controller']:.1f} µs / {r['d_plant']:.1f} µs; fmpy's `simulate_fmu` over the "
         f"pythonfmu plant alone, open loop (e) {r['e']:.1f} µs/step.",
         "",
+        f"The native FMUs' own share of a step in the fiac master: g - f = "
+        f"{r['g'] - r['f']:.1f} µs of {r['g']:.1f} µs. The 4× goal of b/g needs a native loop of "
+        f"at most b/4 = {r['b'] / 4:.1f} µs per step, against the native floor f = "
+        f"{r['f']:.1f} µs. In the C host the controller step (h) is "
+        f"{100 * r['h_native'] / r['i_native']:.0f} % of the native loop's step (i).",
+        "",
         "| goal | measured | target | met |",
         "|---|---|---|---|",
     ]
@@ -340,8 +351,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--write-readme", action="store_true",
                         help="also write the tables into the README's Performance section")
     args = parser.parse_args(argv)
-    load = ", ".join(f"{value:.2f}" for value in os.getloadavg())
-    text = tables(measure(args.models, args.repeats), args.repeats, load)
+    before = load_average()
+    results = measure(args.models, args.repeats)
+    text = tables(results, args.repeats, f"{before} before the run, {load_average()} after")
     print(text)
     if args.write_readme:
         README.write_text(replace_section(README.read_text(encoding="utf-8"), "performance",
