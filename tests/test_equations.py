@@ -177,23 +177,19 @@ def test_u_limits_clip_and_hold_s0(formulation: int):
 
 
 @EXAMPLES
-@given(controller_points(), st.floats(1e-4, 3e-3), st.integers(1, 4))
-def test_a_step_is_explicit_euler_on_interpolated_measurements(point, h: float, n: int):
-    """step(t, h, x(t + h)): n = ceil(h / controller_step_max) Euler substeps; substep i uses
-    the rates at t + i·h/n with the measurement interpolated linearly (the first one the
-    rates of the last evaluation, with the measurement of t); then u(t + h) from the new
-    states and x(t + h)."""
+@given(controller_points(), st.floats(1e-4, 2e-3), st.integers(1, 4),
+       st.sampled_from([1 - 1e-12, 1 + 1e-12]))
+def test_a_step_is_explicit_euler_on_interpolated_measurements(point, h: float, n: int,
+                                                               rounding: float):
+    """step(t, h, x(t + h)): n = ceil(h / controller_step_max) Euler substeps (a whole
+    multiple up to rounding counts as that multiple); substep i uses the rates at t + i·h/n
+    with the measurement interpolated linearly (the first one the rates of the last
+    evaluation, with the measurement of t); then u(t + h) from the new states and x(t + h)."""
     p, t, x1, x2, states = point
-    p["controller_step_max"] = h / n * (1 + 1e-12)
+    p["controller_step_max"] = h / n * rounding
     b_next = ref.band(t + h)
     x1_next = x1 + 0.3 * h * (b_next["hi1"] - x1)
     x2_next = x2 + 0.3 * h * (b_next["lo2"] - x2)
-    controller = FIACController(p)
-    controller.set_state([t, x1, x2, *states])
-    try:
-        controller.step(t, h, x1_next, x2_next)
-    except Exception:  # a random state that leaves a band within the step
-        assume(False)
     expected_states = list(states)
     dt = h / n
     for i in range(n):
@@ -201,12 +197,138 @@ def test_a_step_is_explicit_euler_on_interpolated_measurements(point, h: float, 
         e = ref.evaluate(p, t + i * dt, x1 + fraction * (x1_next - x1),
                          x2 + fraction * (x2_next - x2), expected_states)
         expected_states = [s + dt * r for s, r in zip(expected_states, e.rates, strict=True)]
+    width = b_next["hi2"] - b_next["lo2"]
+    assume(p["formulation"] == 1 or 1e-3 * width < expected_states[5] - b_next["lo2"]
+           < 0.999 * width)  # decided by the reference: x2f stays inside its band
+    controller = FIACController(p)
+    controller.set_state([t, x1, x2, *states])
+    controller.step(t, h, x1_next, x2_next)
     got = controller.get_state()
     assert got[:3] == [t + h, x1_next, x2_next]
     for j, (a, b) in enumerate(zip(got[3:], expected_states, strict=True)):
         assert close(a, b, 1.0, rel=1e-7), j
     final = ref.evaluate(p, t + h, x1_next, x2_next, expected_states)
     assert close(controller.u, final.u, sum(abs(v) for v in final.terms.values()), rel=1e-6)
+    assert controller.time == t + h
+
+
+OUTPUTS = ("u", "u_c", "x_d", "b1_lower", "b1_upper", "b2_lower", "b2_upper", "s1", "s2",
+           "x2c", "s0", "d1_hat", "r", "epsv_hat", "vartheta_hat", "theta_hat_norm")
+
+
+def test_a_new_controller_shows_zeros_until_it_is_initialised():
+    """What an FMU shows before initialisation: every output and state 0, not initialised."""
+    controller = FIACController()
+    assert not controller.initialized
+    assert all(getattr(controller, name) == 0.0 for name in OUTPUTS)
+    assert controller.get_state() == [0.0] * (9 + 81)
+    with pytest.raises(Exception, match="initialised"):
+        controller.step(0.0, 1e-3, 2.0, 0.1)
+
+
+@pytest.mark.parametrize("formulation", [1, 2])
+def test_initialisation_sets_the_papers_initial_values(formulation: int):
+    """s0(0) = 0, d̂1(0) = 0, r(0) = r_start, ε̂_v(0) = 0, ϑ̂(0) = ϑ̂_start, Θ̂(0) = 0,
+    x2f(0) = x2c_sat(0) (corrected); u(t0) from those states and the measurement."""
+    p = {**defaults("controller"), "formulation": formulation, "r_start": 0.7,
+         "vartheta_start": 2.5, "observer_gain": 7.0}
+    controller = FIACController(p)
+    t0, x1, x2 = 0.4, 1.1, -0.3
+    u = controller.initialize(t0, x1, x2)
+    state = controller.get_state()
+    assert state[:3] == [t0, x1, x2] and controller.initialized
+    s0, alpha, r, epsv, vartheta, x2f = state[3:9]
+    assert (s0, r, epsv, vartheta) == (0.0, 0.7, 0.0, 2.5)
+    assert alpha + 7.0 * x1 == pytest.approx(0.0, abs=1e-15)  # d̂1(0) = 0
+    assert state[9:] == [0.0] * 81
+    b = ref.band(t0)
+    width = b["hi2"] - b["lo2"]
+    x2c = controller.x2c
+    if formulation == 2:
+        assert x2f == min(max(x2c, b["lo2"] + 0.05 * width), b["hi2"] - 0.05 * width)
+    expected = ref.evaluate(p, t0, x1, x2, state[3:])
+    assert u == controller.u
+    assert_matches(controller, expected)
+
+
+def test_bad_measurements_name_the_input_and_the_time():
+    controller = FIACController()
+    controller.initialize(0.0, 2.0, 0.1)
+    from fiac.core.errors import NonFiniteInput
+
+    for x1, x2, name in ((math.nan, 0.1, "x1"), (2.0, math.inf, "x2")):
+        with pytest.raises(NonFiniteInput) as raised:
+            controller.step(0.5, 1e-3, x1, x2)
+        assert raised.value.name == name and raised.value.time == 0.5 + 1e-3
+    with pytest.raises(NonFiniteInput) as raised:
+        FIACController().initialize(0.25, 2.0, math.nan)
+    assert raised.value.name == "x2" and raised.value.time == 0.25
+
+
+def test_a_failed_step_restores_every_output_and_state():
+    controller = FIACController()
+    controller.initialize(0.0, 2.0, 0.1)
+    for k in range(5):
+        controller.step(k * 1e-3, 1e-3, 2.0 - 1e-3 * k, 0.1)
+    before = [getattr(controller, name) for name in OUTPUTS], controller.get_state()
+    rates = controller.state_rates()
+    with pytest.raises(Exception, match="left its band"):
+        controller.step(5e-3, 2e-3, 2.0, 2.99)  # x2 beyond its band at the substep end
+    assert ([getattr(controller, name) for name in OUTPUTS], controller.get_state()) == before
+    assert controller.state_rates() == rates
+
+
+def test_set_state_reproduces_the_outputs_and_the_next_step():
+    a = FIACController()
+    a.initialize(0.0, 2.0, 0.1)
+    for k in range(30):
+        a.step(k * 1e-3, 1e-3, 2.0 - 2e-3 * k, 0.1 - 1e-3 * k)
+    b = FIACController()
+    b.set_state(a.get_state())
+    assert [getattr(b, n) for n in OUTPUTS] == [getattr(a, n) for n in OUTPUTS]
+    assert b.state_rates() == a.state_rates()
+    assert a.step(0.03, 1e-3, 1.93, 0.07) == b.step(0.03, 1e-3, 1.93, 0.07)
+    assert a.get_state() == b.get_state()
+
+
+def test_set_parameter_applies_from_the_next_evaluation():
+    controller = FIACController()
+    controller.initialize(0.0, 2.0, 0.1)
+    state = controller.get_state()[3:]
+    controller.set_parameter("k2", 3.0)
+    controller.evaluate_at(0.0, 2.0, 0.1, state)
+    p = {**defaults("controller"), "k2": 3.0}
+    assert_matches(controller, ref.evaluate(p, 0.0, 2.0, 0.1, state))
+
+
+@pytest.mark.parametrize("rounding", [1 - 1e-12, 1 + 1e-12])
+@pytest.mark.parametrize("n", [1, 3])
+def test_plant_step_is_n_classical_rk4_substeps_with_u_held(n: int, rounding: float):
+    """[t, t + h] in n = ceil(h / plant_step_max) RK4 substeps of (1), (58)-(61)."""
+    h, t, u, case = 6e-3, 1.3, -7.0, 2
+    p = plant.FIACPlant({"disturbance_case": case, "plant_step_max": h / n * rounding,
+                         "x1_start": 0.9, "x2_start": -0.2, "zeta_start": 0.4})
+    p.initialize(t)
+    assert p.get_state() == [0.9, -0.2, 0.4]
+    p.step(t, h, u)
+    y, dt = [0.9, -0.2, 0.4], h / n
+    for i in range(n):
+        ti = t + i * dt
+
+        def f(time, state):
+            return ref.plant_rates(time, *state, u, 2.0, case)
+
+        k1 = f(ti, y)
+        k2 = f(ti + dt / 2, [a + dt / 2 * b for a, b in zip(y, k1, strict=True)])
+        k3 = f(ti + dt / 2, [a + dt / 2 * b for a, b in zip(y, k2, strict=True)])
+        k4 = f(ti + dt, [a + dt * b for a, b in zip(y, k3, strict=True)])
+        y = [a + dt / 6 * (b + 2 * c + 2 * d + e)
+             for a, b, c, d, e in zip(y, k1, k2, k3, k4, strict=True)]
+    assert p.get_state() == pytest.approx(y, rel=1e-13, abs=1e-15)
+    p.set_state([0.1, 0.2, 0.3])
+    assert p.get_state() == [0.1, 0.2, 0.3]
+    p.set_parameter("d1_amplitude", 0.5)  # a case of Table 2 ignores it
+    assert p.disturbance == disturbances.TABLE_2[case]
 
 
 # -- the pieces, one equation at a time ----------------------------------------------------

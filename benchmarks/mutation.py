@@ -1,0 +1,362 @@
+"""Mutation score of the fast core tests: plant one bug at a time in fiac/core, run the tests.
+
+A small AST mutator (standard library) makes one mutant per site and operator in the core
+modules below: arithmetic operators swapped (+/-, *//, ** -> *), a term or factor dropped
+(``a + b`` -> ``a``, ``a - b`` -> ``-b``, ...), operands of ``-``, ``/`` and ``**`` swapped,
+unary minus removed, numeric constants changed by one (Table 2, the bands, every gain),
+comparisons loosened or turned round, ``and``/``or`` and ``min``/``max`` exchanged, adjacent
+call arguments swapped and ``if`` conditions negated. Docstrings, annotations and the text of
+error messages are left alone.
+
+Each mutant is written into a temporary copy of the tree (one per worker) and the fast
+equation tests (:data:`TESTS`: the design equations written out again, finite differences,
+the plant against scipy; no pinned trajectories) run against it in a forked child of a
+process that has pytest, hypothesis, numpy and scipy imported already (``-x``, no cache, no
+conftest, hypothesis derandomised and without shrinking). A mutant is *killed* when a test
+fails, errors or the child times out, *survived* otherwise. Survivors that are equivalent
+(no input can tell them from the original) are argued in :data:`EQUIVALENT`.
+
+    python benchmarks/mutation.py [--jobs 2] [--modules controller ...] [--readme]
+
+``--readme`` rewrites the README section ``mutation``. Not part of ``make test``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import copy
+import json
+import os
+import shutil
+import signal
+import sys
+import tempfile
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+MODULES = ("bounds", "transformation", "observer", "rbfnn", "dynamic_signal", "controller",
+           "plant", "disturbances")
+TESTS = ("tests/test_equations.py", "tests/test_design_dynamics.py",
+         "tests/test_core_equations.py", "tests/test_plant.py")
+TIMEOUT = 120
+
+#: Surviving mutants that no input can distinguish from the original, with the argument.
+#: Keyed by "module:line: original -> mutant".
+EQUIVALENT: dict[str, str] = {}
+
+
+@dataclass
+class Mutant:
+    """One planted bug: where, what, and what the tests made of it."""
+
+    module: str
+    index: int
+    line: int
+    description: str
+    status: str = ""
+    seconds: float = 0.0
+
+    @property
+    def key(self) -> str:
+        return f"{self.module}:{self.line}: {self.description}"
+
+
+# -- the mutator ---------------------------------------------------------------------------
+
+SWAP_OPERATOR = {ast.Add: ast.Sub, ast.Sub: ast.Add, ast.Mult: ast.Div, ast.Div: ast.Mult,
+                 ast.Pow: ast.Mult}
+SWAP_COMPARE = {ast.Lt: ast.LtE, ast.LtE: ast.Lt, ast.Gt: ast.GtE, ast.GtE: ast.Gt,
+                ast.Eq: ast.NotEq, ast.NotEq: ast.Eq}
+TURN_COMPARE = {ast.Lt: ast.Gt, ast.Gt: ast.Lt, ast.LtE: ast.GtE, ast.GtE: ast.LtE}
+
+
+def _variants(node: ast.AST) -> list[tuple[str, ast.AST]]:
+    """Every mutation of ``node`` alone: (label, replacement node)."""
+    out: list[tuple[str, ast.AST]] = []
+    if isinstance(node, ast.BinOp) and type(node.op) in SWAP_OPERATOR:
+        out.append(("operator", ast.BinOp(node.left, SWAP_OPERATOR[type(node.op)](), node.right)))
+        out.append(("drop right", node.left))
+        if isinstance(node.op, ast.Sub):
+            out.append(("drop left", ast.UnaryOp(ast.USub(), node.right)))
+        elif isinstance(node.op, (ast.Add, ast.Mult)):
+            out.append(("drop left", node.right))
+        if isinstance(node.op, (ast.Sub, ast.Div, ast.Pow)):
+            out.append(("swap operands", ast.BinOp(node.right, node.op, node.left)))
+    elif isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub):
+        out.append(("drop minus", node.operand))
+    elif (isinstance(node, ast.Constant) and isinstance(node.value, (int, float))
+          and not isinstance(node.value, bool)):
+        out.append(("constant", ast.Constant(node.value + 1)))
+    elif isinstance(node, ast.Constant) and isinstance(node.value, bool):
+        out.append(("constant", ast.Constant(not node.value)))
+    elif isinstance(node, ast.Compare):
+        for i, op in enumerate(node.ops):
+            for table, label in ((SWAP_COMPARE, "comparison"), (TURN_COMPARE, "turn")):
+                if type(op) in table:
+                    ops = list(node.ops)
+                    ops[i] = table[type(op)]()
+                    out.append((label, ast.Compare(node.left, ops, node.comparators)))
+    elif isinstance(node, ast.BoolOp):
+        other = ast.Or() if isinstance(node.op, ast.And) else ast.And()
+        out.append(("and/or", ast.BoolOp(other, node.values)))
+    elif isinstance(node, ast.Call):
+        if isinstance(node.func, ast.Name) and node.func.id in ("min", "max"):
+            other = "max" if node.func.id == "min" else "min"
+            out.append(("min/max", ast.Call(ast.Name(other, ast.Load()), node.args,
+                                            node.keywords)))
+        args = node.args
+        for i in range(len(args) - 1):
+            if ast.dump(args[i]) != ast.dump(args[i + 1]) and not any(
+                    isinstance(a, ast.Starred) for a in args[i:i + 2]):
+                swapped = list(args)
+                swapped[i], swapped[i + 1] = swapped[i + 1], swapped[i]
+                out.append((f"swap arguments {i + 1}, {i + 2}",
+                            ast.Call(node.func, swapped, node.keywords)))
+    elif isinstance(node, (ast.If, ast.IfExp, ast.While)):
+        negated = copy.copy(node)
+        negated.test = ast.UnaryOp(ast.Not(), node.test)
+        out.append(("negate condition", negated))
+    return out
+
+
+class _Sites(ast.NodeTransformer):
+    """Counts the mutation sites in source order; replaces the ``target``-th one."""
+
+    def __init__(self, target: int = -1) -> None:
+        self.target = target
+        self.count = 0
+        self.found: list[tuple[int, str, ast.AST, ast.AST]] = []
+
+    def visit(self, node: ast.AST) -> ast.AST:
+        # leave docstrings, annotations, messages and raised errors alone
+        if isinstance(node, (ast.JoinedStr, ast.Raise, ast.Assert, ast.arg)):
+            return node
+        if isinstance(node, ast.Expr) and isinstance(node.value, ast.Constant):
+            return node
+        if isinstance(node, ast.FunctionDef):
+            node.returns = None
+        if isinstance(node, ast.AnnAssign):
+            node.value = node.value and self.visit(node.value)
+            return node
+        replacement: ast.AST | None = None
+        for label, variant in _variants(node):
+            if self.count == self.target:
+                replacement = variant
+            self.found.append((self.count, label, node, variant))
+            self.count += 1
+        self.generic_visit(node)
+        if replacement is not None:
+            return ast.copy_location(replacement, node)
+        return node
+
+
+def mutants_of(module: str) -> list[Mutant]:
+    """The mutants of one core module."""
+    source = (ROOT / "fiac" / "core" / f"{module}.py").read_text(encoding="utf-8")
+    sites = _Sites()
+    sites.visit(ast.parse(source))
+    out = []
+    for index, label, node, variant in sites.found:
+        original, mutated = ast.unparse(node).split("\n")[0], ast.unparse(variant).split("\n")[0]
+        out.append(Mutant(module, index, node.lineno, f"{label}: {original} -> {mutated}"))
+    return out
+
+
+def mutated_source(module: str, index: int) -> str:
+    """The source of ``module`` with mutant ``index`` planted."""
+    source = (ROOT / "fiac" / "core" / f"{module}.py").read_text(encoding="utf-8")
+    tree = _Sites(index).visit(ast.parse(source))
+    return ast.unparse(ast.fix_missing_locations(tree))
+
+
+# -- running -------------------------------------------------------------------------------
+
+
+def _copy_tree(destination: Path) -> None:
+    """The package and the tests, without caches, FMUs or results."""
+    ignore = shutil.ignore_patterns("__pycache__", "*.pyc", ".hypothesis")
+    shutil.copytree(ROOT / "fiac", destination / "fiac", ignore=ignore)
+    shutil.copytree(ROOT / "tests", destination / "tests", ignore=ignore)
+    shutil.copy(ROOT / "pyproject.toml", destination / "pyproject.toml")
+
+
+def _child(tree: Path, tests: tuple[str, ...]) -> None:
+    """Run the tests in ``tree`` (in the forked child) and exit with pytest's code."""
+    import pytest
+
+    signal.alarm(TIMEOUT)
+    os.chdir(tree)
+    sys.path.insert(0, str(tree))
+    import fiac
+
+    if not fiac.__file__.startswith(str(tree)):
+        os._exit(99)  # the tests would see the unmutated package
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, 1)
+    os.dup2(devnull, 2)
+    code = pytest.main(["-x", "-q", "-p", "no:cacheprovider", "--noconftest",
+                        "-p", "no:randomly", *tests])
+    os._exit(int(code))
+
+
+def _prepare_parent() -> None:
+    """Import what every child needs once, and make hypothesis deterministic and quick."""
+    sys.dont_write_bytecode = True
+    import hypothesis
+    import numpy  # noqa: F401
+    import pytest  # noqa: F401
+    import scipy.integrate  # noqa: F401
+
+    hypothesis.settings.register_profile(
+        "mutation", database=None, derandomize=True, deadline=None,
+        phases=[hypothesis.Phase.explicit, hypothesis.Phase.generate])
+    hypothesis.settings.load_profile("mutation")
+
+
+def run(mutants: list[Mutant], jobs: int, tests: tuple[str, ...],
+        progress: bool = True) -> float:
+    """Run every mutant (``jobs`` at a time); return the baseline's seconds."""
+    _prepare_parent()
+    workspace = Path(tempfile.mkdtemp(prefix="fiac-mutation-"))
+    trees = []
+    for j in range(jobs):
+        trees.append(workspace / f"tree{j}")
+        _copy_tree(trees[-1])
+    try:
+        start = time.perf_counter()
+        pid = os.fork()
+        if pid == 0:
+            _child(trees[0], tests)
+        _, status = os.waitpid(pid, 0)
+        baseline = time.perf_counter() - start
+        if os.waitstatus_to_exitcode(status) != 0:
+            raise SystemExit("the tests fail on the unmutated core: fix that first")
+        pending = list(mutants)
+        running: dict[int, tuple[Mutant, int, float]] = {}
+        free = list(range(jobs))
+        done = 0
+        while pending or running:
+            while pending and free:
+                mutant, slot = pending.pop(0), free.pop()
+                target = trees[slot] / "fiac" / "core" / f"{mutant.module}.py"
+                target.write_text(mutated_source(mutant.module, mutant.index), encoding="utf-8")
+                pid = os.fork()
+                if pid == 0:
+                    _child(trees[slot], tests)
+                running[pid] = (mutant, slot, time.perf_counter())
+            pid, status = os.wait()
+            mutant, slot, started = running.pop(pid)
+            mutant.seconds = time.perf_counter() - started
+            code = os.waitstatus_to_exitcode(status)
+            if code == 99:
+                raise SystemExit("the child imported fiac from outside its copy of the tree")
+            if code == 0:
+                mutant.status = "equivalent" if mutant.key in EQUIVALENT else "survived"
+            elif code in (2, 3, 4):  # interrupted, internal error, usage error
+                mutant.status = "killed (error)"
+            else:
+                mutant.status = "killed"
+            shutil.copy(ROOT / "fiac" / "core" / f"{mutant.module}.py",
+                        trees[slot] / "fiac" / "core" / f"{mutant.module}.py")
+            free.append(slot)
+            done += 1
+            if progress:
+                print(f"[{done}/{len(mutants)}] {mutant.status:10} {mutant.seconds:5.1f} s  "
+                      f"{mutant.key}", flush=True)
+    finally:
+        shutil.rmtree(workspace, ignore_errors=True)
+    return baseline
+
+
+# -- reporting -----------------------------------------------------------------------------
+
+
+def score(mutants: list[Mutant]) -> dict[str, int]:
+    killed = sum(m.status.startswith("killed") for m in mutants)
+    survived = sum(m.status == "survived" for m in mutants)
+    equivalent = sum(m.status == "equivalent" for m in mutants)
+    return {"mutants": len(mutants), "killed": killed, "survived": survived,
+            "equivalent": equivalent}
+
+
+def report(mutants: list[Mutant], baseline: float, wall: float) -> str:
+    """The README section: totals per module, then every surviving and equivalent mutant."""
+    lines = ["| module | mutants | killed | survived | equivalent | score |",
+             "|---|---|---|---|---|---|"]
+    for module in [*MODULES, None]:
+        group = [m for m in mutants if module is None or m.module == module]
+        if not group:
+            continue
+        s = score(group)
+        relevant = s["killed"] + s["survived"]
+        ratio = f"{100 * s['killed'] / relevant:.1f} %" if relevant else "–"
+        name = f"`{module}`" if module else "**all**"
+        lines.append(f"| {name} | {s['mutants']} | {s['killed']} | {s['survived']} | "
+                     f"{s['equivalent']} | {ratio} |")
+    lines += ["", "Score = killed / (killed + survived), equivalent mutants left out. Tests: "
+              + ", ".join(f"`{Path(t).name}`" for t in TESTS)
+              + f" ({baseline:.1f} s unmutated; the whole measurement took "
+              f"{wall / 60:.0f} min). Generated by `python benchmarks/mutation.py --readme`."]
+    survivors = [m for m in mutants if m.status == "survived"]
+    if survivors:
+        lines += ["", "Surviving mutants:", ""]
+        lines += [f"* `{m.key}`" for m in survivors]
+    equivalents = [m for m in mutants if m.status == "equivalent"]
+    if equivalents:
+        lines += ["", "Equivalent mutants (no input tells them from the original):", ""]
+        lines += [f"* `{m.key}`: {EQUIVALENT[m.key]}" for m in equivalents]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--modules", nargs="*", default=list(MODULES), choices=MODULES)
+    parser.add_argument("--jobs", type=int, default=1, help="mutants run at once")
+    parser.add_argument("--limit", type=int, default=0, help="only the first N mutants")
+    parser.add_argument("--list", action="store_true", help="list the mutants, run nothing")
+    parser.add_argument("--json", type=Path, help="write every mutant's result here")
+    parser.add_argument("--rerun", type=Path,
+                        help="a --json file of an earlier run: run again only the mutants "
+                             "that were not killed there (after the tests changed)")
+    parser.add_argument("--readme", action="store_true",
+                        help="rewrite the README section 'mutation'")
+    args = parser.parse_args(argv)
+    mutants = [m for module in args.modules for m in mutants_of(module)]
+    if args.limit:
+        mutants = mutants[:args.limit]
+    earlier: dict[str, dict] = {}
+    if args.rerun:
+        earlier = {f"{m['module']}:{m['line']}: {m['description']}": m
+                   for m in json.loads(args.rerun.read_text(encoding="utf-8"))}
+    previously_killed = [m for m in mutants
+                         if earlier.get(m.key, {}).get("status", "").startswith("killed")]
+    for m in previously_killed:
+        m.status, m.seconds = earlier[m.key]["status"], earlier[m.key]["seconds"]
+    to_run = [m for m in mutants if m not in previously_killed]
+    if args.list:
+        for m in mutants:
+            print(m.key)
+        print(f"{len(mutants)} mutants")
+        return 0
+    clock = time.perf_counter()
+    baseline = run(to_run, args.jobs, TESTS)
+    wall = time.perf_counter() - clock + sum(m.seconds for m in previously_killed) / args.jobs
+    text = report(mutants, baseline, wall)
+    print(text)
+    if args.json:
+        args.json.write_text(json.dumps([asdict(m) for m in mutants], indent=1),
+                             encoding="utf-8")
+    if args.readme:
+        sys.path.insert(0, str(ROOT))
+        from fiac.experiments import README, replace_section
+
+        README.write_text(replace_section(README.read_text(encoding="utf-8"), "mutation", text),
+                          encoding="utf-8")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
