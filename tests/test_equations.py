@@ -21,10 +21,17 @@ from fiac.core import disturbances, plant
 from fiac.core.bounds import bands
 from fiac.core.controller import FIACController
 from fiac.core.dynamic_signal import dynamic_signal_rate, phi_rho, rho
+from fiac.core.errors import ConstraintViolation
 from fiac.core.observer import disturbance_estimate, initial_observer_state, observer_state_rate
 from fiac.core.parameters import defaults
 from fiac.core.rbfnn import BiasRBFNN
-from fiac.core.transformation import band_rate, band_rate_over_mu, difference_and_slope, mu
+from fiac.core.transformation import (
+    band_rate,
+    band_rate_over_mu,
+    checked_angle,
+    difference_and_slope,
+    mu,
+)
 
 EXAMPLES = settings(max_examples=60, deadline=None)
 
@@ -479,3 +486,25 @@ def test_custom_disturbance_uses_every_amplitude_and_frequency():
         "d1_amplitude"]
     assert disturbances.ignored_settings(2, base, base) == []
     assert disturbances.ignored_settings(0, {**base, "d1_amplitude": 0.9}, base) == []
+
+
+@given(st.floats(0, 8), st.sampled_from([1, 2]))
+def test_a_state_at_or_beyond_its_bound_is_a_violation(t: float, stage: int):
+    """(12) has no value at the bound: a state at or beyond it, or just inside it with an
+    angle that rounds to ±π/2 (tan would be ±1.6e16 there, and wrap round past it), raises
+    ConstraintViolation naming the state; otherwise the angle of (12) comes back."""
+    b = ref.band(t)
+    lo, hi = b[f"lo{stage}"], b[f"hi{stage}"]
+    for v in (lo, hi, lo - 1e-9, hi + 1e-9, math.nextafter(lo, -math.inf),
+              math.nextafter(hi, math.inf), lo - 10.0, hi + 10.0):
+        with pytest.raises(ConstraintViolation) as raised:
+            checked_angle(t, "x2f", v, lo, hi)
+        assert raised.value.state == "x2f" and raised.value.value == v
+    for v in (math.nextafter(lo, math.inf), math.nextafter(hi, -math.inf),
+              lo + 1e-9 * (hi - lo), hi - 1e-9 * (hi - lo)):
+        theta = math.pi / 2 * (2 * v - hi - lo) / (hi - lo)
+        if abs(theta) >= math.pi / 2:
+            with pytest.raises(ConstraintViolation):
+                checked_angle(t, "x2f", v, lo, hi)
+        else:
+            assert checked_angle(t, "x2f", v, lo, hi) == theta
