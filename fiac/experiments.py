@@ -25,7 +25,7 @@ import numpy as np
 
 from fiac.analysis import summary, tracking_error
 from fiac.core.parameters import FORMULATIONS, PARAMETERS, SIGNALS, markdown_table
-from fiac.simulate import simulate_sampled
+from fiac.simulate import SimulationResult, simulate_sampled
 
 README = Path(__file__).resolve().parent.parent / "README.md"
 
@@ -37,10 +37,27 @@ ABLATIONS: dict[str, dict[str, object]] = {
 }
 
 
-def _margin(row: Mapping[str, object], state: str) -> str:
-    """Min margin to a band, or the time the band was left."""
-    if row["status"] == "violation":
-        return f"left at {row['violation_time']:.2f} s"
+#: What :class:`fiac.core.errors.ConstraintViolation` says: state, value and band.
+_VIOLATION = re.compile(r"(?P<state>\w+) = (?P<value>\S+) has left its band "
+                        r"\((?P<lower>\S+), (?P<upper>\S+)\)")
+
+
+def band_exit(result: SimulationResult) -> tuple[str, str] | None:
+    """(state, edge) of the band a run left, read from its message; None if it held."""
+    if result.status != "violation":
+        return None
+    found = _VIOLATION.search(result.message)
+    if not found:
+        raise ValueError(f"no band exit in {result.message!r}")
+    value, lower, upper = (float(found[k]) for k in ("value", "lower", "upper"))
+    edge = "upper" if value >= upper else "lower" if value <= lower else "?"
+    return found["state"], edge
+
+
+def _margin(row: Mapping[str, object], state: str, exit_: tuple[str, str] | None) -> str:
+    """Min margin to a band over the run (up to the stop), or where and when it was left."""
+    if exit_ and exit_[0] == state:
+        return f"left through its {exit_[1]} edge at {row['violation_time']:.2f} s"
     return f"{row[f'margin_{state}']:.3f}"
 
 
@@ -66,23 +83,41 @@ def rbf_table(cases: Iterable[int] = (1, 2, 3)) -> str:
                         else "held")
                 lines.append(f"| {width:g} | {bias:g} | {case} | "
                              f"{_number(corrected['tracking_error'])} | "
-                             f"{_margin(corrected, 'x2')} | {left} |")
+                             f"{_number(corrected['margin_x2'])} | {left} |")
     return "\n".join(lines)
 
 
 def notes_table(cases: Iterable[int] = (1, 2, 3)) -> str:
-    """The README's table of the two formulations and their ablations in cases 1-3."""
+    """The README's table of the two formulations and their ablations in cases 1-3, and the
+    paper formulation's band exits with the controller states integrated finely."""
     lines = ["| case | formulation | controller | min margin x1 | min margin x2 | "
              "max \\|x1 - x_d\\| on [5, 20] s | max \\|u\\| | sign changes of u |",
              "|---|---|---|---|---|---|---|---|"]
     for case in cases:
         for code in (2, 1):
             for label, settings in ABLATIONS.items():
-                row = summary(simulate_sampled({"disturbance_case": case},
-                                               {**settings, "formulation": code}))
-                lines.append(f"| {case} | {FORMULATIONS[code]} | {label} | {_margin(row, 'x1')} | "
-                             f"{_margin(row, 'x2')} | {_number(row['tracking_error'])} | "
+                result = simulate_sampled({"disturbance_case": case},
+                                          {**settings, "formulation": code})
+                row, exit_ = summary(result), band_exit(result)
+                lines.append(f"| {case} | {FORMULATIONS[code]} | {label} | "
+                             f"{_margin(row, 'x1', exit_)} | {_margin(row, 'x2', exit_)} | "
+                             f"{_number(row['tracking_error'])} | "
                              f"{_number(row['max_abs_u'])} | {row['u_sign_changes']} |")
+    lines += ["", "The paper formulation (full controller), sampled loop at 1 ms, with the "
+              "controller's states integrated by one Euler step per 1 ms "
+              "(`controller_step_max = 1e-3`, the default) and by 100 "
+              "(`controller_step_max = 1e-5`, measurement interpolated):", "",
+              "| case | one Euler step per 1 ms | 100 Euler steps per 1 ms |", "|---|---|---|"]
+    for case in cases:
+        cells = []
+        for step_max in (1e-3, 1e-5):
+            result = simulate_sampled({"disturbance_case": case},
+                                      {"formulation": 1, "controller_step_max": step_max})
+            exit_ = band_exit(result)
+            cells.append("held" if exit_ is None else
+                         f"{exit_[0]} through its {exit_[1]} edge at "
+                         f"{result.violation_time:.3f} s")
+        lines.append(f"| {case} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
@@ -99,7 +134,7 @@ def windup_table(stop_time: float = 80.0) -> str:
         errors = " | ".join(_number(tracking_error(result.data, window)) for window in windows)
         lines.append(f"| {'on (default)' if on else 'off'} | "
                      f"{_number(float(np.max(np.abs(result.data['s0']))))} | "
-                     f"{_margin(row, 'x1')} | {errors} |")
+                     f"{_margin(row, 'x1', band_exit(result))} | {errors} |")
     return "\n".join(lines)
 
 
@@ -109,28 +144,60 @@ def _distance(data: np.ndarray, reference: np.ndarray) -> tuple[float, float]:
     return float(np.max(error)), float(np.sqrt(np.mean(error**2)))
 
 
-def convergence_table(cases: Iterable[int] = (1, 3)) -> str:
-    """The sampled loop against the continuous reference at 4, 2 and 1 ms, and the error of
-    the controller's Euler steps (one per 1 ms step against 100 substeps)."""
+#: The runs of the convergence study: label -> (disturbance case, controller settings).
+CONVERGENCE_RUNS: dict[str, tuple[int, dict[str, object]]] = {
+    "case 1": (1, {}),
+    "case 1, u = u_c": (1, {"use_robust_input": False}),
+    "case 3, u = u_c": (3, {"use_robust_input": False}),
+    "case 3": (3, {}),
+}
+CONVERGENCE_STEPS = (4e-3, 2e-3, 1e-3, 5e-4, 2.5e-4)
+
+
+def convergence_table() -> str:
+    """The sampled loop against the continuous reference over five halvings of the step, with
+    the scheme held fixed (one Euler step of the controller per communication step), the
+    observed order, and the controller's substeps at 1 ms."""
     from fiac.simulate import simulate_continuous
 
-    steps = (4e-3, 2e-3, 1e-3)
-    references = {case: simulate_continuous({"disturbance_case": case}).data for case in cases}
-    lines = ["| step | " + " | ".join(f"case {c} max | case {c} RMS" for c in cases) + " |",
-             "|---|" + "---|---|" * len(references)]
-    for step in steps:
+    grid = CONVERGENCE_STEPS[0]  # errors compared on the coarsest step's points
+    fine = CONVERGENCE_STEPS[-1]
+    references = {label: simulate_continuous({"disturbance_case": case}, settings,
+                                             output_interval=fine).data
+                  for label, (case, settings) in CONVERGENCE_RUNS.items()}
+    lines = ["| step | " + " | ".join(f"{label}: max | order" for label in CONVERGENCE_RUNS)
+             + " |", "|---|" + "---|---|" * len(CONVERGENCE_RUNS)]
+    previous: dict[str, float] = {}
+    for step in CONVERGENCE_STEPS:
         cells = []
-        for case, reference in references.items():
-            sampled = simulate_sampled({"disturbance_case": case}, step_size=step).data
-            cells += [_number(v) for v in _distance(sampled, reference[:: round(step / 1e-3)])]
+        for label, (case, settings) in CONVERGENCE_RUNS.items():
+            result = simulate_sampled({"disturbance_case": case},
+                                      {**settings, "controller_step_max": step},
+                                      step_size=step)
+            if not result.ok:
+                cells += [f"band left at {result.violation_time:.2f} s", "–"]
+                previous.pop(label, None)
+                continue
+            stride = round(grid / step)
+            error = _distance(result.data[::stride],
+                              references[label][:: round(grid / fine)])[0]
+            order = (f"{math.log2(previous[label] / error):.2f}" if label in previous
+                     else "–")
+            previous[label] = error
+            cells += [_number(error), order]
         lines.append(f"| {step * 1e3:g} ms | " + " | ".join(cells) + " |")
-    case = next(iter(references))
-    one = simulate_sampled({"disturbance_case": case}).data
-    many = simulate_sampled({"disturbance_case": case}, {"controller_step_max": 1e-5}).data
-    lines += ["", f"Case {case} at 1 ms, max / RMS: one Euler step per communication step "
-              f"against 100 substeps: {_pair(_distance(one, many))}; one step against the "
-              f"reference: {_pair(_distance(one, references[case]))}; 100 substeps against the "
-              f"reference: {_pair(_distance(many, references[case]))}."]
+    case, settings = CONVERGENCE_RUNS["case 1"]
+    one = simulate_sampled({"disturbance_case": case}, settings).data
+    many = simulate_sampled({"disturbance_case": case},
+                            {**settings, "controller_step_max": 1e-5}).data
+    reference = references["case 1"][:: round(1e-3 / fine)]
+    worst = float(one["time"][np.argmax(np.hypot(one["x1"] - reference["x1"],
+                                                 one["x2"] - reference["x2"]))])
+    lines += ["", f"Case 1 at 1 ms, max / RMS of the distance: one Euler step of the "
+              f"controller per communication step against the reference "
+              f"{_pair(_distance(one, reference))} (largest at t = {worst:.3f} s); 100 "
+              f"substeps against the reference {_pair(_distance(many, reference))}; one "
+              f"step against 100 substeps {_pair(_distance(one, many))}."]
     return "\n".join(lines)
 
 

@@ -508,3 +508,20 @@ def test_a_state_at_or_beyond_its_bound_is_a_violation(t: float, stage: int):
                 checked_angle(t, "x2f", v, lo, hi)
         else:
             assert checked_angle(t, "x2f", v, lo, hi) == theta
+
+
+def test_switching_the_network_on_during_a_run_applies_from_the_next_evaluation():
+    """The first step after use_rbfnn is switched on integrates the rates of the evaluation
+    before the switch, which had no network: Θ̂ stays 0; from the next step it follows (33)."""
+    controller = FIACController({"use_rbfnn": False})
+    controller.initialize(0.0, 2.0, 0.1)
+    controller.set_parameter("use_rbfnn", True)
+    controller.step(0.0, 1e-3, 1.999, 0.09)
+    assert controller.theta_hat == [0.0] * 81
+    before = controller.get_state()
+    expected = ref.evaluate(dict(controller.parameters), *before[:3], before[3:])
+    controller.step(1e-3, 1e-3, 1.998, 0.08)
+    for got, weight, rate in zip(controller.theta_hat, before[9:], expected.rates[6:],
+                                 strict=True):
+        assert close(got, weight + 1e-3 * rate, 1e-12)
+    assert any(w != 0.0 for w in controller.theta_hat)
