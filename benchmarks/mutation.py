@@ -197,8 +197,9 @@ def _child(tree: Path, tests: tuple[str, ...]) -> None:
     devnull = os.open(os.devnull, os.O_WRONLY)
     os.dup2(devnull, 1)
     os.dup2(devnull, 2)
-    code = pytest.main(["-x", "-q", "-p", "no:cacheprovider", "--noconftest",
-                        "-p", "no:randomly", *tests])
+    os.environ["PYTEST_DISABLE_PLUGIN_AUTOLOAD"] = "1"  # saves ~1 s per mutant; none needed
+    code = pytest.main(["-x", "-q", "--tb=no", "--assert=plain", "-p", "no:cacheprovider",
+                        "--noconftest", *tests])
     os._exit(int(code))
 
 
@@ -217,14 +218,18 @@ def _prepare_parent() -> None:
 
 
 def run(mutants: list[Mutant], jobs: int, tests: tuple[str, ...],
-        progress: bool = True) -> float:
-    """Run every mutant (``jobs`` at a time); return the baseline's seconds."""
+        progress: bool = True, record: Path | None = None,
+        everything: list[Mutant] | None = None) -> float:
+    """Run every mutant (``jobs`` at a time); return the baseline's seconds. ``record`` gets
+    the results so far after each mutant (a file for ``--rerun``, should the run stop)."""
     _prepare_parent()
     workspace = Path(tempfile.mkdtemp(prefix="fiac-mutation-"))
     trees = []
     for j in range(jobs):
         trees.append(workspace / f"tree{j}")
         _copy_tree(trees[-1])
+    running: dict[int, tuple[Mutant, int, float]] = {}
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit("terminated"))
     try:
         start = time.perf_counter()
         pid = os.fork()
@@ -235,7 +240,6 @@ def run(mutants: list[Mutant], jobs: int, tests: tuple[str, ...],
         if os.waitstatus_to_exitcode(status) != 0:
             raise SystemExit("the tests fail on the unmutated core: fix that first")
         pending = list(mutants)
-        running: dict[int, tuple[Mutant, int, float]] = {}
         free = list(range(jobs))
         done = 0
         while pending or running:
@@ -263,10 +267,15 @@ def run(mutants: list[Mutant], jobs: int, tests: tuple[str, ...],
                         trees[slot] / "fiac" / "core" / f"{mutant.module}.py")
             free.append(slot)
             done += 1
+            if record:
+                record.write_text(json.dumps([asdict(m) for m in everything or mutants
+                                              if m.status], indent=1), encoding="utf-8")
             if progress:
                 print(f"[{done}/{len(mutants)}] {mutant.status:10} {mutant.seconds:5.1f} s  "
                       f"{mutant.key}", flush=True)
     finally:
+        for pid in running:
+            os.kill(pid, signal.SIGKILL)
         shutil.rmtree(workspace, ignore_errors=True)
     return baseline
 
@@ -342,7 +351,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{len(mutants)} mutants")
         return 0
     clock = time.perf_counter()
-    baseline = run(to_run, args.jobs, TESTS)
+    baseline = run(to_run, args.jobs, TESTS, record=args.json, everything=mutants)
     wall = time.perf_counter() - clock + sum(m.seconds for m in previously_killed) / args.jobs
     text = report(mutants, baseline, wall)
     print(text)

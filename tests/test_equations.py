@@ -253,6 +253,8 @@ def test_initialisation_sets_the_papers_initial_values(formulation: int):
     x2c = controller.x2c
     if formulation == 2:
         assert x2f == min(max(x2c, b["lo2"] + 0.05 * width), b["hi2"] - 0.05 * width)
+    else:
+        assert x2f == 0.0  # the paper's law has no filter: its state stays 0
     expected = ref.evaluate(p, t0, x1, x2, state[3:])
     assert u == controller.u
     assert_matches(controller, expected)
