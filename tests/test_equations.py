@@ -527,3 +527,41 @@ def test_switching_the_network_on_during_a_run_applies_from_the_next_evaluation(
                                  strict=True):
         assert close(got, weight + 1e-3 * rate, 1e-12)
     assert any(w != 0.0 for w in controller.theta_hat)
+
+
+@settings(max_examples=150, deadline=None)
+@given(controller_points(), st.sampled_from(["s0", "observer_state", "r", "epsv_hat",
+                                            "vartheta_hat", "weight"]),
+       st.sampled_from([math.inf, -math.inf, math.nan, 1e308]))
+def test_a_non_finite_state_never_reaches_an_output(point, name: str, value: float):
+    """Whatever state is not finite (or overflows the law), an evaluation either raises
+    FiacError, leaving no output touched, or gives finite outputs: never a NaN or infinite
+    u, u_c, x2c, d̂1, |Θ̂|, r, ε̂_v or ϑ̂. (A rate may overflow at 1e308; the state it makes is
+    then caught by the evaluation that ends the step, which restores the controller.)"""
+    from fiac.core.errors import FiacError
+
+    p, t, x1, x2, states = point
+    if name == "weight":
+        states[6 + 40] = value
+    else:
+        states[ref.STATE_NAMES.index(name)] = value
+    controller = FIACController(p)
+    try:
+        controller.evaluate_at(t, x1, x2, states)
+    except FiacError:
+        assert controller.u == 0.0 and controller.u_c == 0.0  # nothing was committed
+        return
+    outputs = [controller.u, controller.u_c, controller.x2c, controller.d1_hat,
+               controller.theta_hat_norm, controller.r, controller.epsv_hat,
+               controller.vartheta_hat, controller.s0]
+    assert all(math.isfinite(v) for v in outputs), outputs
+
+
+@given(controller_points(formulation=2), st.sampled_from([-1e-9, 1.0 + 1e-9, 3.0]))
+def test_a_filter_state_outside_the_band_is_named(point, fraction: float):
+    p, t, x1, x2, states = point
+    b = ref.band(t)
+    states[5] = b["lo2"] + fraction * (b["hi2"] - b["lo2"])
+    with pytest.raises(ConstraintViolation) as raised:
+        FIACController(p).evaluate_at(t, x1, x2, states)
+    assert raised.value.state == "x2f" and raised.value.time == t
