@@ -565,3 +565,18 @@ def test_a_filter_state_outside_the_band_is_named(point, fraction: float):
     with pytest.raises(ConstraintViolation) as raised:
         FIACController(p).evaluate_at(t, x1, x2, states)
     assert raised.value.state == "x2f" and raised.value.time == t
+
+
+@pytest.mark.parametrize("u", [1e300, 1e200, -1e200])
+def test_a_plant_diverging_in_any_one_state_is_reported_and_its_state_kept(u: float):
+    """u = ±1e200 leaves x1 and x2 finite but ζ' = -12ζ + x1² + x2² overflows: any one
+    non-finite state is a divergence (FiacError), the state before the step is kept."""
+    from fiac.core.errors import FiacError
+
+    fresh = plant.FIACPlant()
+    assert fresh.get_state() == [0.0, 0.0, 0.0]  # before initialisation
+    fresh.initialize(0.0)
+    before = fresh.get_state()
+    with pytest.raises(FiacError, match="diverged"):
+        fresh.step(0.0, 1e-3, u)
+    assert fresh.get_state() == before
