@@ -76,14 +76,17 @@ def rbf_table(cases: Iterable[int] = (1, 2, 3)) -> str:
         for bias in (0.0, 0.1, 0.5):
             for case in cases:
                 network = {"rbf_width": width, "rbf_bias": bias}
-                corrected = summary(simulate_sampled({"disturbance_case": case}, network))
+                result = simulate_sampled({"disturbance_case": case}, network)
+                corrected, exit_ = summary(result), band_exit(result)
                 paper = summary(simulate_sampled({"disturbance_case": case},
                                                  {**network, "formulation": 1}))
                 left = (f"{paper['violation_time']:.2f} s" if paper["status"] == "violation"
                         else "held")
+                held = (f"{_number(corrected['margin_x2'])}" if exit_ is None else
+                        f"{exit_[0]} left through its {exit_[1]} edge at "
+                        f"{corrected['violation_time']:.2f} s")
                 lines.append(f"| {width:g} | {bias:g} | {case} | "
-                             f"{_number(corrected['tracking_error'])} | "
-                             f"{_number(corrected['margin_x2'])} | {left} |")
+                             f"{_number(corrected['tracking_error'])} | {held} | {left} |")
     return "\n".join(lines)
 
 

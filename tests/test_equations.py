@@ -568,9 +568,9 @@ def test_a_filter_state_outside_the_band_is_named(point, fraction: float):
 
 
 @pytest.mark.parametrize("u", [1e300, 1e200, -1e200])
-def test_a_plant_diverging_in_any_one_state_is_reported_and_its_state_kept(u: float):
-    """u = ±1e200 leaves x1 and x2 finite but ζ' = -12ζ + x1² + x2² overflows: any one
-    non-finite state is a divergence (FiacError), the state before the step is kept."""
+def test_a_diverging_plant_is_reported_and_its_state_kept(u: float):
+    """u = ±1e200 overflows ζ' = -12ζ + x1² + x2², and sin(ζ) of (61) then has no value;
+    1e300 overflows everything: both are a divergence (FiacError), the state is kept."""
     from fiac.core.errors import FiacError
 
     fresh = plant.FIACPlant()
