@@ -127,17 +127,17 @@ def notes_table(cases: Iterable[int] = (1, 2, 3)) -> str:
 def windup_table(stop_time: float = 80.0) -> str:
     """Case 3 over ``stop_time``: conditional integration of s0 on and off."""
     windows = ((10.0, 20.0), (30.0, 40.0), (60.0, 70.0))
-    lines = ["| conditional integration | max \\|s0\\| | min margin x1 | "
+    lines = ["| conditional integration | max \\|s0\\| | min margin x1 | min margin x2 | "
              + " | ".join(f"max \\|x1 - x_d\\| on [{a:g}, {b:g}] s" for a, b in windows) + " |",
-             "|---|---|---|" + "---|" * len(windows)]
+             "|---|---|---|---|" + "---|" * len(windows)]
     for on in (True, False):
         result = simulate_sampled({"disturbance_case": 3},
                                   {"use_conditional_integration": on}, stop_time=stop_time)
-        row = summary(result)
+        row, exit_ = summary(result), band_exit(result)
         errors = " | ".join(_number(tracking_error(result.data, window)) for window in windows)
         lines.append(f"| {'on (default)' if on else 'off'} | "
                      f"{_number(float(np.max(np.abs(result.data['s0']))))} | "
-                     f"{_margin(row, 'x1', band_exit(result))} | {errors} |")
+                     f"{_margin(row, 'x1', exit_)} | {_margin(row, 'x2', exit_)} | {errors} |")
     return "\n".join(lines)
 
 

@@ -212,7 +212,8 @@ def test_variable_step_sizes_and_substeps_agree_with_single_steps():
 
 def test_conditional_integration_prevents_windup_in_case_3():
     """Spec: while x2c is clipped s0 winds up (to about 5 by 20 s); held, it does not, and the
-    wound-up integral drives x1 out of its band once d1 turns round (about 27 s)."""
+    wound-up integral pulls x2 out through the lower edge of its band once d1 turns round
+    (about 27 s)."""
     held = simulate_sampled({"disturbance_case": 3}, stop_time=35.0)
     free = simulate_sampled({"disturbance_case": 3}, {"use_conditional_integration": False},
                             stop_time=35.0)
@@ -220,4 +221,5 @@ def test_conditional_integration_prevents_windup_in_case_3():
     at_20 = free.data["s0"][free.data["time"] <= 20.0][-1]
     assert 4.0 < at_20 < 6.0
     assert free.status == "violation" and 25.0 < free.violation_time < 30.0
+    assert "x2 = " in free.message and free.data["x2"][-1] < free.data["x_d"][-1]
     assert tracking_error(held.data, (30.0, 35.0)) < 0.05
