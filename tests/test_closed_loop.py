@@ -11,6 +11,7 @@ import reference_law as ref
 
 from fiac.analysis import band_margins, max_abs_control, tracking_error
 from fiac.core.controller import FIACController
+from fiac.experiments import band_exit
 from fiac.simulate import COLUMNS, simulate_continuous, simulate_sampled
 
 
@@ -186,19 +187,35 @@ def test_no_network_means_no_weights():
     assert np.all(result.data["theta_hat_norm"] == 0.0)
 
 
-def test_sampled_loop_converges_to_the_continuous_reference():
-    """The error shrinks roughly in proportion to the step (zero-order hold, Euler)."""
-    reference = simulate_continuous({"disturbance_case": 1})
+def test_sampled_loop_converges_at_first_order_without_chattering():
+    """Zero-order hold and the controller's explicit Euler step are both first order, so with
+    the scheme held fixed (one Euler step per communication step) and no chattering (u = u_c)
+    halving the step halves the distance to the continuous reference: observed order 1."""
+    settings = {"use_robust_input": False}
+    reference = simulate_continuous({"disturbance_case": 1}, settings)
     assert reference.ok
     errors = []
     for step in (4e-3, 2e-3, 1e-3):
-        sampled = simulate_sampled({"disturbance_case": 1}, step_size=step)
-        ref = reference.data[:: round(step / 1e-3)]
-        errors.append(float(np.max(np.hypot(sampled.data["x1"] - ref["x1"],
-                                            sampled.data["x2"] - ref["x2"]))))
+        sampled = simulate_sampled({"disturbance_case": 1},
+                                   {**settings, "controller_step_max": step}, step_size=step)
+        stride = round(4e-3 / step)
+        ref_rows = reference.data[:: round(4e-3 / 1e-3)]
+        errors.append(float(np.max(np.hypot(sampled.data["x1"][::stride] - ref_rows["x1"],
+                                            sampled.data["x2"][::stride] - ref_rows["x2"]))))
     for coarse, fine in itertools.pairwise(errors):
-        assert 1.5 < coarse / fine < 5.0, errors
+        assert 0.9 < math.log2(coarse / fine) < 1.1, errors
     assert errors[-1] < 0.01
+
+
+def test_paper_formulation_with_fine_controller_steps_matches_an_independent_loop():
+    """Spec, independent RK4 sampled loop at 1 ms: x2 leaves at about 4.35 s in case 3. With
+    the controller's states integrated finely (100 Euler substeps) ours leaves there too,
+    through the lower edge of band 2."""
+    result = simulate_sampled({"disturbance_case": 3},
+                              {"formulation": 1, "controller_step_max": 1e-5}, stop_time=5.0)
+    assert result.status == "violation"
+    assert 4.3 < result.violation_time < 4.4
+    assert band_exit(result) == ("x2", "lower")
 
 
 def test_variable_step_sizes_and_substeps_agree_with_single_steps():
@@ -221,5 +238,5 @@ def test_conditional_integration_prevents_windup_in_case_3():
     at_20 = free.data["s0"][free.data["time"] <= 20.0][-1]
     assert 4.0 < at_20 < 6.0
     assert free.status == "violation" and 25.0 < free.violation_time < 30.0
-    assert "x2 = " in free.message and free.data["x2"][-1] < free.data["x_d"][-1]
+    assert band_exit(free) == ("x2", "lower")
     assert tracking_error(held.data, (30.0, 35.0)) < 0.05
