@@ -45,7 +45,105 @@ TIMEOUT = 120
 
 #: Surviving mutants that no input can distinguish from the original, with the argument.
 #: Keyed by "module:line: original -> mutant".
-EQUIVALENT: dict[str, str] = {}
+EQUIVALENT: dict[str, str] = {
+    'controller:73: drop right: (0.0,) * len(SCALAR_STATES) -> (0.0,)':
+        'the cached rates before the first evaluation: initialize(), set_state() and '
+        'evaluate_at() overwrite them before anything reads them (step() refuses an '
+        'uninitialised controller, state_rates() is valid after an evaluation only)',
+    'controller:73: drop left: (0.0,) * len(SCALAR_STATES) -> len(SCALAR_STATES)':
+        'as above: the cached rates before the first evaluation are never read',
+    'controller:73: constant: 0.0 -> 1.0':
+        'as above: the cached rates before the first evaluation are never read',
+    'controller:75: constant: 0.0 -> 1.0':
+        'the Θ̂ drive before the first evaluation: every evaluation sets it before a '
+        'step reads it',
+    'controller:113: swap arguments 1, 2: initial_observer_state(self.observer_gain, x1) '
+    '-> initial_observer_state(x1, self.observer_gain)':
+        'the arguments commute (the function is symmetric in them): -L·x1',
+    'controller:202: swap arguments 2, 3: disturbance_estimate(self.observer_state, '
+    'gain, x1) -> disturbance_estimate(self.observer_state, x1, gain)':
+        'the arguments commute (the function is symmetric in them): α + L·x1',
+    'controller:223: swap arguments 1, 2: difference_and_slope(theta2, theta_f, x2, x2f, '
+    'lo2, hi2) -> difference_and_slope(theta_f, theta2, x2, x2f, lo2, hi2)':
+        'the two angles enter only through cos θa·cos θb, which is symmetric',
+    'controller:230: swap arguments 1, 2: rho(x1, x2) -> rho(x2, x1)':
+        'the arguments commute (the function is symmetric in them): x1² + x2²',
+    'controller:233: swap arguments 2, 3: map(operator.mul, self.theta_hat, activations) '
+    '-> map(operator.mul, activations, self.theta_hat)':
+        'the arguments commute (the function is symmetric in them): Θ̂_j·Φ_j',
+    'controller:240: swap arguments 1, 2: nominal_dynamics(x1, x2) -> '
+    'nominal_dynamics(x2, x1)':
+        'the arguments commute (the function is symmetric in them): 0.2·sin(x1 + x2)',
+    'controller:246: swap arguments 1, 2: math.hypot(w, self.eps_u) -> '
+    'math.hypot(self.eps_u, w)':
+        'the arguments commute (the function is symmetric in them): √(w² + ε_u²)',
+    'controller:264: swap arguments 1, 2: dynamic_signal_rate(self.r, self.gamma0, '
+    'rho_value) -> dynamic_signal_rate(self.gamma0, self.r, rho_value)':
+        'the arguments commute (the function is symmetric in them): ρ - γ0·r',
+    'plant:34: swap arguments 1, 2: nominal_dynamics(x1, x2) -> nominal_dynamics(x2, x1)':
+        'the arguments commute (the function is symmetric in them): 0.2·sin(x1 + x2)',
+    'controller:135: swap arguments 1, 2: max(1, math.ceil(h / self.controller_step_max '
+    '- 1e-09)) -> max(math.ceil(h / self.controller_step_max - 1e-09), 1)':
+        'max of two numbers in either order (ceil never returns NaN; a NaN h raises in '
+        'ceil first)',
+    'plant:65: swap arguments 1, 2: max(1, math.ceil(h / '
+    "float(self.parameters['plant_step_max']) - 1e-09)) -> max(math.ceil(h / "
+    "float(self.parameters['plant_step_max']) - 1e-09), 1)":
+        'max of two numbers in either order, as above',
+    'controller:217: swap arguments 1, 2: min(max(x2c, lo2 + margin), hi2 - margin) -> '
+    'min(hi2 - margin, max(x2c, lo2 + margin))':
+        'min/max differ with the order of their arguments only for a NaN, and a NaN x2c '
+        'is refused by the finiteness check of the same evaluation either way',
+    'controller:217: swap arguments 1, 2: max(x2c, lo2 + margin) -> max(lo2 + margin, '
+    'x2c)':
+        'as above (only a NaN x2c tells the order, and it raises either way)',
+    'controller:250: swap arguments 1, 2: min(max(u, self.u_min), self.u_max) -> '
+    'min(self.u_max, max(u, self.u_min))':
+        'only a NaN u tells the order of min/max, and u_c (hence the check) is then NaN '
+        'too: it raises either way',
+    'controller:250: swap arguments 1, 2: max(u, self.u_min) -> max(self.u_min, u)':
+        'as above',
+    'controller:185: constant: True -> False':
+        'zip(strict=False) in the Euler step: Θ̂ and Φ always have 81 entries for any '
+        'state from get_state() (the documented source of set_state)',
+    'controller:307: constant: True -> False':
+        'as above, in state_rates()',
+    'plant:72: and/or: math.isfinite(x1) and math.isfinite(x2) and math.isfinite(zeta) '
+    '-> math.isfinite(x1) or math.isfinite(x2) or math.isfinite(zeta)':
+        "no step leaves only some of x1, x2, ζ non-finite: an overflow of x2 reaches ζ' "
+        "(x2²) and x1' within the same RK4 step, and an infinite ζ makes sin(ζ) of (61) "
+        'raise first (u scanned over ±[1e140, 1e308] from the initial state)',
+    'controller:255: drop right: u + u_c + x2c + s1 + z + d1_hat + theta_hat_norm + '
+    'self.r + self.epsv_hat -> u + u_c + x2c + s1 + z + d1_hat + theta_hat_norm + self.r':
+        'ε̂_v always enters u_c (ε̂_v·tanh(z/α), no switch): a non-finite ε̂_v makes u_c '
+        'non-finite (inf·0 = NaN at z = 0), which the check still sees',
+    'controller:255: drop right: u + u_c + x2c + s1 + z + d1_hat -> u + u_c + x2c + s1 + '
+    'z':
+        'x2c = ... - d̂1: a non-finite d̂1 makes x2c non-finite, which the check still '
+        'sees',
+    'controller:255: drop right: u + u_c + x2c + s1 + z -> u + u_c + x2c + s1':
+        'z (z2 or s2) is a difference of tangents of checked angles: always finite',
+    'controller:255: drop right: u + u_c + x2c + s1 -> u + u_c + x2c':
+        's1 is the tangent of a checked angle: always finite',
+}
+
+
+#: Why a surviving mutant of the finiteness check is harmless, by key prefix.
+ARGUED: dict[str, str] = {
+    "controller:255: operator:": (
+        "isfinite(a + b) and isfinite(a - b) differ only when a sum of finite values "
+        "overflows (|sum| > 1.8e308): the original then reports finite signals as not "
+        "finite, the mutant another such sum; no NaN or infinite output either way"),
+    "controller:255: drop right: u + u_c -> u": (
+        "u_c can be non-finite with u finite only if u_c alone overflows (network weights "
+        "near 1e308) while the u limits clip u, and no state is non-finite; then u_c is "
+        "output infinite where the original raises"),
+}
+
+
+def argued(key: str) -> str:
+    """The argument for a surviving mutant, if there is one."""
+    return next((text for prefix, text in ARGUED.items() if key.startswith(prefix)), "")
 
 
 @dataclass
@@ -291,7 +389,7 @@ def score(mutants: list[Mutant]) -> dict[str, int]:
             "equivalent": equivalent}
 
 
-def report(mutants: list[Mutant], baseline: float, wall: float) -> str:
+def report(mutants: list[Mutant], baseline: float | None, wall: float | None) -> str:
     """The README section: totals per module, then every surviving and equivalent mutant."""
     lines = ["| module | mutants | killed | survived | equivalent | score |",
              "|---|---|---|---|---|---|"]
@@ -305,14 +403,18 @@ def report(mutants: list[Mutant], baseline: float, wall: float) -> str:
         name = f"`{module}`" if module else "**all**"
         lines.append(f"| {name} | {s['mutants']} | {s['killed']} | {s['survived']} | "
                      f"{s['equivalent']} | {ratio} |")
+    timing = (f"{baseline:.1f} s unmutated; the whole measurement took {wall / 60:.0f} min"
+              if baseline is not None and wall is not None else
+              f"the mutants ran two at a time, {sum(m.seconds for m in mutants) / 60:.0f} min of "
+              "runs in all")
     lines += ["", "Score = killed / (killed + survived), equivalent mutants left out. Tests: "
               + ", ".join(f"`{Path(t).name}`" for t in TESTS)
-              + f" ({baseline:.1f} s unmutated; the whole measurement took "
-              f"{wall / 60:.0f} min). Generated by `python benchmarks/mutation.py --readme`."]
+              + f" ({timing}). Generated by `python benchmarks/mutation.py --readme`."]
     survivors = [m for m in mutants if m.status == "survived"]
     if survivors:
         lines += ["", "Surviving mutants:", ""]
-        lines += [f"* `{m.key}`" for m in survivors]
+        lines += [f"* `{m.key}`" + (f": {argued(m.key)}" if argued(m.key) else "")
+                  for m in survivors]
     equivalents = [m for m in mutants if m.status == "equivalent"]
     if equivalents:
         lines += ["", "Equivalent mutants (no input tells them from the original):", ""]
@@ -330,6 +432,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--rerun", type=Path,
                         help="a --json file of an earlier run: run again only the mutants "
                              "that were not killed there (after the tests changed)")
+    parser.add_argument("--report", type=Path,
+                        help="a --json file: write the report from it, run nothing (after "
+                             "an equivalent mutant was argued)")
     parser.add_argument("--readme", action="store_true",
                         help="rewrite the README section 'mutation'")
     args = parser.parse_args(argv)
@@ -350,9 +455,23 @@ def main(argv: list[str] | None = None) -> int:
             print(m.key)
         print(f"{len(mutants)} mutants")
         return 0
+    if args.report:
+        stored = {f"{m['module']}:{m['line']}: {m['description']}": m
+                  for m in json.loads(args.report.read_text(encoding="utf-8"))}
+        for m in mutants:
+            m.status, m.seconds = stored[m.key]["status"], stored[m.key]["seconds"]
+            if not m.status.startswith("killed"):
+                m.status = "equivalent" if m.key in EQUIVALENT else "survived"
+        return _publish(mutants, None, None, args)
     clock = time.perf_counter()
     baseline = run(to_run, args.jobs, TESTS, record=args.json, everything=mutants)
     wall = time.perf_counter() - clock + sum(m.seconds for m in previously_killed) / args.jobs
+    return _publish(mutants, baseline, wall, args)
+
+
+def _publish(mutants: list[Mutant], baseline: float | None, wall: float | None,
+             args: argparse.Namespace) -> int:
+    """Print the report, and write the JSON and the README section if asked."""
     text = report(mutants, baseline, wall)
     print(text)
     if args.json:

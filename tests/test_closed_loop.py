@@ -128,11 +128,14 @@ def test_robust_law_chatters_in_case_3_and_u_c_does_not(corrected_runs):
 @pytest.mark.parametrize(("case", "earliest", "latest"), [(1, 12.0, 16.0), (2, 5.0, 7.0),
                                                           (3, 3.5, 5.0)])
 def test_paper_formulation_leaves_its_band(case: int, earliest: float, latest: float):
-    """Spec, measured: the band is left at about 14.3, 6.1 and 4.35 s (sampled, RK4)."""
+    """Spec, measured: the band is left at about 14.3, 6.1 and 4.35 s (independent sampled
+    loop, RK4); ours at 1 ms with one Euler step of the controller per step leaves earlier
+    (13.86, 5.91, 4.21 s, README notes), x2 in each case."""
     result = simulate_sampled({"disturbance_case": case}, {"formulation": 1})
     assert result.status == "violation"
     assert earliest < result.violation_time < latest
     assert "has left its band" in result.message
+    assert band_exit(result)[0] == "x2"
     for name in COLUMNS:
         assert np.all(np.isfinite(result.data[name])), name
     assert result.data["time"][-1] < result.violation_time

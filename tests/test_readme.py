@@ -31,3 +31,18 @@ def test_readme_opens_with_the_two_commands_ci_runs():
     assert commands == ["make run", "make test"]
     ci = (README.parent / ".ci" / "run").read_text(encoding="utf-8")
     assert "make test" in ci.splitlines()
+
+
+def test_the_notes_name_the_state_and_edge_of_every_band_exit():
+    """Each band exit in the generated notes and windup tables says which state left through
+    which edge (python -m fiac.experiments notes windup)."""
+    text = README.read_text(encoding="utf-8")
+    for name in ("notes", "windup"):
+        body = re.search(rf"<!-- BEGIN {name} -->\n(.*?)<!-- END {name} -->", text,
+                         re.DOTALL).group(1)
+        cells = [c.strip() for line in body.splitlines() for c in line.split("|")]
+        exits = [c for c in cells if "edge" in c]
+        assert exits and not [c for c in cells if "left at" in c], name
+        for cell in exits:
+            assert re.fullmatch(r"(x[12] )?(left )?through its (upper|lower) edge at \d+\.\d+ s",
+                                cell), cell
