@@ -178,7 +178,9 @@ def convergence_table() -> str:
                                       {**settings, "controller_step_max": step},
                                       step_size=step)
             if not result.ok:
-                cells += [f"band left at {result.violation_time:.2f} s", "–"]
+                state, edge = band_exit(result) or ("a state", "?")
+                cells += [f"{state} left through its {edge} edge at "
+                          f"{result.violation_time:.2f} s", "–"]
                 previous.pop(label, None)
                 continue
             stride = round(grid / step)

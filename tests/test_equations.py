@@ -96,9 +96,11 @@ def assert_matches(controller: FIACController, expected: ref.Evaluation) -> None
     rates = controller.state_rates()
     assert len(rates) == len(expected.rates) == 6 + 81
     names = [*ref.STATE_NAMES, *(f"theta_hat[{j}]" for j in range(81))]
+    # the ϑ̂ rate carries Γ_ϑ·z·B·u_c, with the scale of u_c's terms
+    vartheta_scale = (controller.gamma_vartheta * (1 + abs(expected.s2))
+                      * controller.B_nominal * scale)
     for name, got, want in zip(names, rates, expected.rates, strict=True):
-        # the ϑ̂ rate carries u_c, with its scale
-        assert close(got, want, scale * 10 if name == "vartheta_hat" else 1.0), name
+        assert close(got, want, vartheta_scale if name == "vartheta_hat" else 1.0), name
 
 
 @EXAMPLES
