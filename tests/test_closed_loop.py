@@ -36,16 +36,33 @@ def test_corrected_formulation_tracks_in_cases_1_and_2(corrected_runs, case: int
     """Spec: max |x1 - x_d| on [5, 20] s about 6e-3 (case 1) and 5e-3 (case 2); bound 0.05."""
     error = tracking_error(corrected_runs[case].data)
     assert error < 0.05
-    assert error < 0.01  # what we measure: 6.2e-3 and 4.7e-3
+    assert error < 0.01  # regression guard only: measured 6.2e-3 and 4.7e-3 (README notes)
 
 
 def test_case_3_is_held_but_limited_by_the_band_of_x2(corrected_runs):
-    """d1 = sin(0.1 t) needs x2 = -1 at x1 = x_d, the edge of band 2: x2c saturates."""
+    """d1 = sin(0.1 t) needs x2 = -1 at x1 = x_d, the edge of band 2: x2c saturates at the
+    clip edge b̲2 + m·(b̄2 - b̲2) (m = 0.05) and the error that follows is the physical limit.
+
+    From x1' = x2 + d1: e1(20) - e1(t_a) = ∫ (x2 + d1 - x_d') dt over [t_a, 20], and x2 stays
+    above the clip edge less δ, the deepest dip of x2 below it measured in the run. So
+    max |x1 - x_d| >= e1(20) >= e1(t_a) + ∫ (edge - δ + d1 - x_d') dt, taking t_a where the
+    integrand turns positive (d1 exceeds what the edge lets x2 cancel). Band 1 itself caps
+    |x1 - x_d| at b̄1 - x_d = 1 + 3e^{-t}."""
     data = corrected_runs[3].data
-    assert 0.3 < tracking_error(data) < 0.8
-    late = data["time"] > 10
-    lower_edge = data["b2_lower"][late] + 0.05 * (data["b2_upper"] - data["b2_lower"])[late]
-    assert np.min(data["x2"][late] - lower_edge) < 0.02
+    t = data["time"]
+    edge = data["b2_lower"] + 0.05 * (data["b2_upper"] - data["b2_lower"])
+    late = t > 10
+    delta = max(0.0, float(np.max((edge - data["x2"])[late])))
+    assert delta < 0.02  # x2 sits on the clip edge (and the existing check: it gets there)
+    assert np.min(data["x2"][late] - edge[late]) < 0.02
+    integrand = edge - delta + np.sin(0.1 * t) + 2.0 * np.exp(-t)
+    start = int(np.argmax(late & (integrand > 0)))
+    window = slice(start, None)
+    e1 = data["x1"] - data["x_d"]
+    lower = e1[start] + np.trapezoid(integrand[window], t[window])
+    error = tracking_error(data)
+    assert 0.4 < lower <= e1[-1] + 1e-3 <= error + 1e-3, (lower, e1[-1], error)
+    assert error < 1 + 3 * math.exp(-5.0)
 
 
 def comparison_bound(drive: np.ndarray, decay: float, start: float, h: float) -> np.ndarray:
