@@ -89,7 +89,7 @@ EQUIVALENT: dict[str, str] = {
     'plant:65: swap arguments 1, 2: max(1, math.ceil(h / '
     "float(self.parameters['plant_step_max']) - 1e-09)) -> max(math.ceil(h / "
     "float(self.parameters['plant_step_max']) - 1e-09), 1)":
-        'max of two numbers in either order, as above',
+        'max of two numbers in either order (ceil never returns NaN)',
     'controller:217: swap arguments 1, 2: min(max(x2c, lo2 + margin), hi2 - margin) -> '
     'min(hi2 - margin, max(x2c, lo2 + margin))':
         'min/max differ with the order of their arguments only for a NaN, and a NaN x2c '
@@ -107,7 +107,8 @@ EQUIVALENT: dict[str, str] = {
         'zip(strict=False) in the Euler step: Θ̂ and Φ always have 81 entries for any '
         'state from get_state() (the documented source of set_state)',
     'controller:307: constant: True -> False':
-        'as above, in state_rates()',
+        'zip(strict=False) in state_rates(): Θ̂ and Φ always have 81 entries for any '
+        'state from get_state()',
     'plant:72: and/or: math.isfinite(x1) and math.isfinite(x2) and math.isfinite(zeta) '
     '-> math.isfinite(x1) or math.isfinite(x2) or math.isfinite(zeta)':
         "no step leaves only some of x1, x2, ζ non-finite: an overflow of x2 reaches ζ' "
@@ -134,10 +135,6 @@ ARGUED: dict[str, str] = {
         "isfinite(a + b) and isfinite(a - b) differ only when a sum of finite values "
         "overflows (|sum| > 1.8e308): the original then reports finite signals as not "
         "finite, the mutant another such sum; no NaN or infinite output either way"),
-    "controller:255: drop right: u + u_c -> u": (
-        "u_c can be non-finite with u finite only if u_c alone overflows (network weights "
-        "near 1e308) while the u limits clip u, and no state is non-finite; then u_c is "
-        "output infinite where the original raises"),
 }
 
 

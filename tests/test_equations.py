@@ -582,3 +582,17 @@ def test_a_diverging_plant_is_reported_and_its_state_kept(u: float):
     with pytest.raises(FiacError, match="diverged"):
         fresh.step(0.0, 1e-3, u)
     assert fresh.get_state() == before
+
+
+@pytest.mark.parametrize("robust", [True, False])
+def test_an_overflowing_network_term_is_refused_even_when_u_is_clipped(robust: bool):
+    """Weights of 1.5e307 keep |Θ̂| finite (9·1.5e307) but Θ̂ᵀΦ overflows: u_c is then
+    infinite, and u clipped by its limits would look finite; the evaluation must refuse it."""
+    from fiac.core.errors import FiacError
+
+    p = {**defaults("controller"), "use_u_limits": True, "use_robust_input": robust}
+    states = [0.0, -10.0 * 1.5, 0.5, 0.0, 3.0, 0.0, *([1.5e307] * 81)]
+    controller = FIACController(p)
+    with pytest.raises(FiacError, match="not finite"):
+        controller.evaluate_at(1.0, 1.5, 0.3, states)
+    assert controller.u == 0.0
