@@ -7,9 +7,11 @@ import math
 
 import numpy as np
 import pytest
+import reference_law as ref
 
 from fiac.analysis import band_margins, max_abs_control, tracking_error
 from fiac.core.controller import FIACController
+from fiac.experiments import band_exit
 from fiac.simulate import COLUMNS, simulate_continuous, simulate_sampled
 
 
@@ -34,27 +36,98 @@ def test_corrected_formulation_tracks_in_cases_1_and_2(corrected_runs, case: int
     """Spec: max |x1 - x_d| on [5, 20] s about 6e-3 (case 1) and 5e-3 (case 2); bound 0.05."""
     error = tracking_error(corrected_runs[case].data)
     assert error < 0.05
-    assert error < 0.01  # what we measure: 6.2e-3 and 4.7e-3
+    assert error < 0.01  # regression guard only: measured 6.2e-3 and 4.7e-3 (README notes)
 
 
 def test_case_3_is_held_but_limited_by_the_band_of_x2(corrected_runs):
-    """d1 = sin(0.1 t) needs x2 = -1 at x1 = x_d, the edge of band 2: x2c saturates."""
+    """d1 = sin(0.1 t) needs x2 = -1 at x1 = x_d, the edge of band 2: x2c saturates at the
+    clip edge b̲2 + m·(b̄2 - b̲2) (m = 0.05) and the error that follows is the physical limit.
+
+    From x1' = x2 + d1: e1(20) - e1(t_a) = ∫ (x2 + d1 - x_d') dt over [t_a, 20], and x2 stays
+    above the clip edge less δ, the deepest dip of x2 below it measured in the run. So
+    max |x1 - x_d| >= e1(20) >= e1(t_a) + ∫ (edge - δ + d1 - x_d') dt, taking t_a where the
+    integrand turns positive (d1 exceeds what the edge lets x2 cancel). Band 1 itself caps
+    |x1 - x_d| at b̄1 - x_d = 1 + 3e^{-t}."""
     data = corrected_runs[3].data
-    assert 0.3 < tracking_error(data) < 0.8
-    late = data["time"] > 10
-    lower_edge = data["b2_lower"][late] + 0.05 * (data["b2_upper"] - data["b2_lower"])[late]
-    assert np.min(data["x2"][late] - lower_edge) < 0.02
+    t = data["time"]
+    edge = data["b2_lower"] + 0.05 * (data["b2_upper"] - data["b2_lower"])
+    late = t > 10
+    delta = max(0.0, float(np.max((edge - data["x2"])[late])))
+    assert delta < 0.02  # x2 sits on the clip edge (and the existing check: it gets there)
+    assert np.min(data["x2"][late] - edge[late]) < 0.02
+    integrand = edge - delta + np.sin(0.1 * t) + 2.0 * np.exp(-t)
+    start = int(np.argmax(late & (integrand > 0)))
+    window = slice(start, None)
+    e1 = data["x1"] - data["x_d"]
+    lower = e1[start] + np.trapezoid(integrand[window], t[window])
+    error = tracking_error(data)
+    assert 0.4 < lower <= e1[-1] + 1e-3 <= error + 1e-3, (lower, e1[-1], error)
+    assert error < 1 + 3 * math.exp(-5.0)
+
+
+def comparison_bound(drive: np.ndarray, decay: float, start: float, h: float) -> np.ndarray:
+    """The bound B_k of |x_k| for x_{k+1} = (1 - h·decay)·x_k + h·y_k with |y_k| <= drive_k:
+    B_{k+1} = (1 - h·decay)·B_k + h·drive_k, B_0 = |x_0| (explicit Euler of x' = y - decay·x,
+    the controller's scheme, so the bound holds sample by sample)."""
+    bound = np.empty(len(drive))
+    bound[0] = abs(start)
+    for k in range(len(drive) - 1):
+        bound[k + 1] = (1 - h * decay) * bound[k] + h * drive[k]
+    return bound
+
+
+def activation_norms(data: np.ndarray, sigma: float = 2.0, bias: float = 0.1) -> np.ndarray:
+    """|Φ(Z_k)| for Z = [x1, x2, z2, r] of each recorded row   (8), (9)."""
+    Z = np.column_stack([data["x1"], data["x2"], data["s2"], data["r"]])
+    centres = np.array(ref.centres())
+    distance2 = ((Z[:, None, :] - centres[None, :, :]) ** 2).sum(axis=2)
+    return np.linalg.norm(np.exp(-distance2 / sigma**2) + bias, axis=1)
 
 
 @pytest.mark.parametrize("case", [1, 2, 3])
-def test_adaptive_parameters_stay_bounded(corrected_runs, case: int):
+def test_adaptive_parameters_stay_within_their_design_bounds(corrected_runs, case: int):
+    """Each law of (33) and (62) is x' = y - c·x with leakage c > 0, integrated by Euler at
+    h = 1 ms from the rates of the recorded sample: so |x_k| <= B_k, the same recursion driven
+    by |y_k| computed from the recorded signals (z2 = s2, u_c, x1, x2, r). That is the
+    boundedness the paper claims, with the limits its own design gives in this run.
+    Defaults: α = 0.1, λ_ε = 0.3, Γ_Θ = 10, λ_Θ = 0.1, Γ_ϑ = 1.2, λ_ϑ = 0.2, B = 2, γ0 = 3."""
     data = corrected_runs[case].data
-    for name, bound in (("epsv_hat", 5.0), ("vartheta_hat", 10.0), ("theta_hat_norm", 10.0),
-                        ("r", 50.0)):
-        assert np.max(np.abs(data[name])) < bound, name
-        # and not drifting at the end: the last 5 s stay within a bounded range
-        tail = data[name][data["time"] > 15]
-        assert np.ptp(tail) < bound / 2, name
+    h = 1e-3
+    z = data["s2"]
+    slack = 1 + 1e-9
+    # ε̂_v' = z2·tanh(z2/α) - λ_ε·ε̂_v: the drive is >= 0, so ε̂_v stays in [0, B]
+    drive = z * np.tanh(z / 0.1)
+    assert np.min(data["epsv_hat"]) >= 0.0
+    assert np.all(data["epsv_hat"] <= comparison_bound(drive, 0.3, 0.0, h) * slack)
+    # ϑ̂' = -Γ_ϑ·z2·B·u_c - Γ_ϑ·λ_ϑ·ϑ̂
+    bound = comparison_bound(1.2 * np.abs(z * 2.0 * data["u_c"]), 1.2 * 0.2, 3.0, h)
+    assert np.all(np.abs(data["vartheta_hat"]) <= bound * slack)
+    # Θ̂' = Γ_Θ·Φ·z2 - Γ_Θ·λ_Θ·Θ̂, in norm
+    bound = comparison_bound(10.0 * np.abs(z) * activation_norms(data), 10.0 * 0.1, 0.0, h)
+    assert np.all(data["theta_hat_norm"] <= bound * slack)
+    # r' = -γ0·r + ρ with ρ >= 0: r stays in (0, B]
+    rho = data["x1"] ** 2 + data["x2"] ** 2
+    assert np.min(data["r"]) > 0.0
+    assert np.all(data["r"] <= comparison_bound(rho, 3.0, 0.5, h) * slack)
+
+
+@pytest.mark.parametrize("case", [1, 2, 3])
+def test_adaptive_parameters_settle_to_what_their_drive_allows(corrected_runs, case: int):
+    """Not drifting: over [15, 20] s each parameter stays within what its leakage and its
+    drive on [10, 20] s allow, |x(t)| <= e^{-c·(t - 10)}·|x(10)| + max|y|/c (comparison lemma;
+    c = λ_ε, Γ_ϑ·λ_ϑ, Γ_Θ·λ_Θ, γ0)."""
+    data = corrected_runs[case].data
+    t, z = data["time"], data["s2"]
+    window, tail = t >= 10.0, t >= 15.0
+    at_10 = np.argmax(window)
+    laws = (("epsv_hat", z * np.tanh(z / 0.1), 0.3),
+            ("vartheta_hat", 1.2 * np.abs(z * 2.0 * data["u_c"]), 0.24),
+            ("theta_hat_norm", 10.0 * np.abs(z) * activation_norms(data), 1.0),
+            ("r", data["x1"] ** 2 + data["x2"] ** 2, 3.0))
+    for name, drive, c in laws:
+        limit = (np.exp(-c * (t[tail] - 10.0)) * abs(data[name][at_10])
+                 + np.max(drive[window]) / c)
+        assert np.all(np.abs(data[name][tail]) <= limit * (1 + 1e-6)), name
 
 
 def test_robust_law_chatters_in_case_3_and_u_c_does_not(corrected_runs):
@@ -72,11 +145,14 @@ def test_robust_law_chatters_in_case_3_and_u_c_does_not(corrected_runs):
 @pytest.mark.parametrize(("case", "earliest", "latest"), [(1, 12.0, 16.0), (2, 5.0, 7.0),
                                                           (3, 3.5, 5.0)])
 def test_paper_formulation_leaves_its_band(case: int, earliest: float, latest: float):
-    """Spec, measured: the band is left at about 14.3, 6.1 and 4.35 s (sampled, RK4)."""
+    """Spec, measured: the band is left at about 14.3, 6.1 and 4.35 s (independent sampled
+    loop, RK4); ours at 1 ms with one Euler step of the controller per step leaves earlier
+    (13.86, 5.91, 4.21 s, README notes), x2 in each case."""
     result = simulate_sampled({"disturbance_case": case}, {"formulation": 1})
     assert result.status == "violation"
     assert earliest < result.violation_time < latest
     assert "has left its band" in result.message
+    assert band_exit(result)[0] == "x2"
     for name in COLUMNS:
         assert np.all(np.isfinite(result.data[name])), name
     assert result.data["time"][-1] < result.violation_time
@@ -131,19 +207,35 @@ def test_no_network_means_no_weights():
     assert np.all(result.data["theta_hat_norm"] == 0.0)
 
 
-def test_sampled_loop_converges_to_the_continuous_reference():
-    """The error shrinks roughly in proportion to the step (zero-order hold, Euler)."""
-    reference = simulate_continuous({"disturbance_case": 1})
+def test_sampled_loop_converges_at_first_order_without_chattering():
+    """Zero-order hold and the controller's explicit Euler step are both first order, so with
+    the scheme held fixed (one Euler step per communication step) and no chattering (u = u_c)
+    halving the step halves the distance to the continuous reference: observed order 1."""
+    settings = {"use_robust_input": False}
+    reference = simulate_continuous({"disturbance_case": 1}, settings)
     assert reference.ok
     errors = []
     for step in (4e-3, 2e-3, 1e-3):
-        sampled = simulate_sampled({"disturbance_case": 1}, step_size=step)
-        ref = reference.data[:: round(step / 1e-3)]
-        errors.append(float(np.max(np.hypot(sampled.data["x1"] - ref["x1"],
-                                            sampled.data["x2"] - ref["x2"]))))
+        sampled = simulate_sampled({"disturbance_case": 1},
+                                   {**settings, "controller_step_max": step}, step_size=step)
+        stride = round(4e-3 / step)
+        ref_rows = reference.data[:: round(4e-3 / 1e-3)]
+        errors.append(float(np.max(np.hypot(sampled.data["x1"][::stride] - ref_rows["x1"],
+                                            sampled.data["x2"][::stride] - ref_rows["x2"]))))
     for coarse, fine in itertools.pairwise(errors):
-        assert 1.5 < coarse / fine < 5.0, errors
+        assert 0.9 < math.log2(coarse / fine) < 1.1, errors
     assert errors[-1] < 0.01
+
+
+def test_paper_formulation_with_fine_controller_steps_matches_an_independent_loop():
+    """Spec, independent RK4 sampled loop at 1 ms: x2 leaves at about 4.35 s in case 3. With
+    the controller's states integrated finely (100 Euler substeps) ours leaves there too,
+    through the lower edge of band 2."""
+    result = simulate_sampled({"disturbance_case": 3},
+                              {"formulation": 1, "controller_step_max": 1e-5}, stop_time=5.0)
+    assert result.status == "violation"
+    assert 4.3 < result.violation_time < 4.4
+    assert band_exit(result) == ("x2", "lower")
 
 
 def test_variable_step_sizes_and_substeps_agree_with_single_steps():
@@ -157,7 +249,8 @@ def test_variable_step_sizes_and_substeps_agree_with_single_steps():
 
 def test_conditional_integration_prevents_windup_in_case_3():
     """Spec: while x2c is clipped s0 winds up (to about 5 by 20 s); held, it does not, and the
-    wound-up integral drives x1 out of its band once d1 turns round (about 27 s)."""
+    wound-up integral pulls x2 out through the lower edge of its band once d1 turns round
+    (about 27 s)."""
     held = simulate_sampled({"disturbance_case": 3}, stop_time=35.0)
     free = simulate_sampled({"disturbance_case": 3}, {"use_conditional_integration": False},
                             stop_time=35.0)
@@ -165,4 +258,5 @@ def test_conditional_integration_prevents_windup_in_case_3():
     at_20 = free.data["s0"][free.data["time"] <= 20.0][-1]
     assert 4.0 < at_20 < 6.0
     assert free.status == "violation" and 25.0 < free.violation_time < 30.0
+    assert band_exit(free) == ("x2", "lower")
     assert tracking_error(held.data, (30.0, 35.0)) < 0.05
