@@ -93,8 +93,9 @@ def check_parameters(parameters: Mapping[str, object] | None,
 
     Checked: each value against its declaration (:func:`check_value`), the values of each FMU
     together (:func:`fiac.core.parameters.resolve`: u_min below u_max), custom amplitudes and
-    frequencies given with a Table 2 case (which would ignore them: only case 0 uses them), and
-    the initial states strictly inside their bands (63) at ``start_time``.
+    frequencies given with a Table 2 case (which would ignore them: only case 0 uses them),
+    u_min or u_max given without use_u_limits (which would ignore them), and the initial states
+    strictly inside their bands (63) at ``start_time``.
     """
     given = {name: check_value(name, value) for name, value in (parameters or {}).items()}
     resolved: dict[str, dict[str, Value]] = {}
@@ -115,6 +116,13 @@ def check_parameters(parameters: Mapping[str, object] | None,
             f"{values} {'is' if one else 'are'} used only by the custom disturbance: "
             f"disturbance_case = {case} takes Table 2's values; use --case {CUSTOM} "
             f"(disturbance_case = {CUSTOM}) to apply {'it' if one else 'them'}")
+    limits = [name for name in ("u_min", "u_max") if name in given]
+    if limits and not resolved[CONTROLLER]["use_u_limits"]:
+        values = ", ".join(f"{name} = {show(given[name])}" for name in limits)
+        one = len(limits) == 1
+        raise SettingsError(
+            f"{values} {'applies' if one else 'apply'} only with use_u_limits = true: set it "
+            f"(--set use_u_limits=true) to clip u to [u_min, u_max]")
     band = bands(start_time)
     for state, lower, upper in (("x1", band.b1_lower, band.b1_upper),
                                 ("x2", band.b2_lower, band.b2_upper)):

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import ROOT, optional_module
+from conftest import ROOT, optional_module, require_tool
 
 import fiac
 from fiac import api
@@ -98,6 +98,9 @@ def test_cases_and_compare(default_models):
      "d2_frequency = 1 is used only by the custom disturbance"),
     ({"case": 2, "parameters": {"disturbance_case": 3}}, "disturbance_case is given twice"),
     ({"parameters": {"K0": 1}}, "unknown parameter 'K0'; did you mean k0?"),
+    ({"parameters": {"u_max": 20.0}}, "u_max = 20 applies only with use_u_limits = true"),
+    ({"parameters": {"u_min": -5.0, "u_max": 5.0, "use_u_limits": False}},
+     "u_min = -5, u_max = 5 apply only with use_u_limits = true"),
     ({"formulation": "papr"},
      r"formulation = 'papr' is not one of \{1 \(paper\), 2 \(corrected\)\}"),
     ({"parameters": {"use_rbfnn": "yes"}}, "use_rbfnn = 'yes' is not a Boolean"),
@@ -121,11 +124,12 @@ def test_bad_settings_raise_before_any_fmu_is_loaded(arguments, text, monkeypatc
 
 def test_the_native_fmus_run_the_same_loop(fmu_paths: dict[str, Path], monkeypatch):
     """fmus="native" runs models/native/2.0/ (built beside the pythonfmu FMUs when a C
-    compiler is there): the same core in C, equal to the pythonfmu loop to 1e-12."""
+    compiler is there): the same core in C, equal to the pythonfmu loop to 1e-12; with fmi=3
+    the FMI 3.0 FMUs of models/native/3.0/ in the same master give the FMI 2.0 loop's values."""
     folder = fmu_paths["plant"].parent
-    if not (folder / "native" / "2.0" / "FIACPlant.fmu").is_file():
-        pytest.skip("build_fmu.py built no native FMUs here (they need a C compiler: "
-                    "apt-get install gcc)")
+    require_tool((folder / "native" / "2.0" / "FIACPlant.fmu").is_file(),
+                 "build_fmu.py built no native FMUs here (they need a C compiler)",
+                 "apt-get install gcc")
     monkeypatch.setattr("fiac.validation.MODELS_DIR", folder)
     python = fiac.simulate(case=3, stop_time=2, fmus="python")
     native = fiac.simulate(case=3, stop_time=2, fmus="native")
@@ -133,6 +137,9 @@ def test_the_native_fmus_run_the_same_loop(fmu_paths: dict[str, Path], monkeypat
     for name in python.names:
         np.testing.assert_allclose(native[name], python[name], rtol=1e-12, atol=1e-12,
                                    err_msg=name)
+    fmi3 = fiac.simulate(case=3, stop_time=2, fmus="native", fmi=3)
+    assert fmi3.ok and fmi3.names == native.names
+    np.testing.assert_array_equal(fmi3.data, native.data)
 
 
 def test_a_missing_extra_names_the_pip_command(monkeypatch):
