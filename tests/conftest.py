@@ -102,12 +102,18 @@ class Instance:
     def __init__(self, fmu: Fmu, name: str) -> None:
         self.fmu = fmu
         self.log = InstanceLog(f"{fmu.identifier} {name}: ")
-        self.slave = FMU2Slave(guid=fmu.description.guid, unzipDirectory=fmu.directory,
-                               modelIdentifier=fmu.identifier, instanceName=name)
-        self.slave.instantiate(loggingOn=True, callbacks=SESSION_LOG.callbacks)
+        self.slave = self._instantiate(fmu, name)
         self.fatal = False
         self.freed = False
         self.initialized = False
+
+    @staticmethod
+    def _instantiate(fmu: Fmu, name: str) -> FMU2Slave:
+        """fmpy's FMU2Slave of ``fmu``, instantiated, its messages to :data:`SESSION_LOG`."""
+        slave = FMU2Slave(guid=fmu.description.guid, unzipDirectory=fmu.directory,
+                          modelIdentifier=fmu.identifier, instanceName=name)
+        slave.instantiate(loggingOn=True, callbacks=SESSION_LOG.callbacks)
+        return slave
 
     def set(self, **values: object) -> None:
         """Set variables of any type by name."""
@@ -196,15 +202,13 @@ class Instance3(Instance):
     """One instantiated FMI 3.0 co-simulation FMU (fmpy's FMU3Slave), used like
     :class:`Instance`; its messages go to :data:`SESSION_LOG` too."""
 
-    def __init__(self, fmu: Fmu3, name: str) -> None:
-        self.fmu = fmu
-        self.log = InstanceLog(f"{fmu.identifier} {name}: ")
-        self.slave = FMU3Slave(guid=fmu.description.guid, unzipDirectory=fmu.directory,
-                               modelIdentifier=fmu.identifier, instanceName=name)
-        self.slave.instantiate(loggingOn=True, logMessage=SESSION_LOG.log_message)
-        self.fatal = False
-        self.freed = False
-        self.initialized = False
+    @staticmethod
+    def _instantiate(fmu: Fmu3, name: str) -> FMU3Slave:
+        """fmpy's FMU3Slave of ``fmu``, instantiated, its messages to :data:`SESSION_LOG`."""
+        slave = FMU3Slave(guid=fmu.description.guid, unzipDirectory=fmu.directory,
+                          modelIdentifier=fmu.identifier, instanceName=name)
+        slave.instantiate(loggingOn=True, logMessage=SESSION_LOG.log_message)
+        return slave
 
     def enter(self, t0: float = 0.0, **values: object) -> None:
         """fmi3EnterInitializationMode at ``t0`` and set ``values``."""
