@@ -48,6 +48,11 @@ from fmpy.fmi2 import (
     fmi2CallbackFreeMemoryTYPE,
     fmi2CallbackFunctions,
     fmi2CallbackLoggerTYPE,
+    fmi2False,
+    fmi2Real,
+    fmi2True,
+    fmi2ValueReference,
+    fmi2Warning,
 )
 from fmpy.model_description import ModelDescription, ScalarVariable
 
@@ -428,8 +433,9 @@ class CoSimulation:
         c_in, p_in = controller.fmu.input_refs, plant.fmu.input_refs
         i1, i2 = self._x_positions
         (iu,) = self._u_positions
-        p_step, p_get, p_set = p_slave.doStep, p_slave.getReal, p_slave.setReal
-        c_step, c_get, c_set = c_slave.doStep, c_slave.getReal, c_slave.setReal
+        # the plant may be set back to an earlier point (_Checkpoint), the controller not
+        p_step, p_get, p_set = _loop_calls(p_slave, p_out, p_in, restored=True)
+        c_step, c_get, c_set = _loop_calls(c_slave, c_out, c_in, restored=False)
         stride = max(1, n // 100)
         checkpoint = _Checkpoint(plant)
 
@@ -446,14 +452,14 @@ class CoSimulation:
             who = plant
             p_slave.exitInitializationMode()
             plant.state = "stepping"
-            p = p_get(p_out)
+            p = p_get()
             who = controller
-            c_set(c_in, [p[i1], p[i2]])
+            c_set(p[i1], p[i2])
             c_slave.exitInitializationMode()
             controller.state = "stepping"
-            c = c_get(c_out)
+            c = c_get()
             who = plant
-            p_set(p_in, [c[iu]])
+            p_set(c[iu])
             rows[0] = (start_time, *p, *c)
             stepping = True
             for first in range(0, n, stride):
@@ -463,13 +469,13 @@ class CoSimulation:
                     t = start_time + k * step_size
                     who = plant
                     p_step(t, step_size)
-                    p = p_get(p_out)
+                    p = p_get()
                     who = controller
-                    c_set(c_in, [p[i1], p[i2]])
+                    c_set(p[i1], p[i2])
                     c_step(t, step_size)
-                    c = c_get(c_out)
+                    c = c_get()
                     who = plant
-                    p_set(p_in, [c[iu]])
+                    p_set(c[iu])
                     rows[k + 1] = (start_time + (k + 1) * step_size, *p, *c)
                 if progress is not None:
                     progress(last / n)
@@ -491,6 +497,50 @@ class CoSimulation:
         return SimulationResult(data[:recorded].copy(), status, message, violation_time,
                                 time.perf_counter() - clock, _messages(plant, controller),
                                 violation)
+
+
+def _loop_calls(slave: FMU2Slave | Fmi3Slave, outputs: list[int], inputs: list[int], *,
+                restored: bool) -> tuple[Callable[[float, float], None],
+                                         Callable[[], list[float]], Callable[..., None]]:
+    """The three calls of the loop on one instance: ``step(t, h)``, ``get()`` (the outputs),
+    ``set(*values)`` (the inputs), raising FMICallException as fmpy's do.
+
+    For FMI 2.0 they call the FMU's functions directly through the ctypes functions fmpy
+    loaded, on arrays made once: fmpy's wrappers build new ctypes arrays and check for a call
+    logger on every call, about 1 µs of the 3.7 µs of a call (measured), which is as much as
+    a native FMU's whole step. ``restored``: the instance may be set back to an earlier point,
+    so doStep does not promise otherwise (noSetFMUStatePriorToCurrentPoint). The FMI 3.0
+    adapter keeps fmpy's calls.
+    """
+    if not isinstance(slave, FMU2Slave):
+        return (slave.doStep, lambda: slave.getReal(outputs),
+                lambda *values: slave.setReal(inputs, list(values)))
+    dll, component = slave.dll, slave.component
+    do_step, get_real, set_real = dll.fmi2DoStep, dll.fmi2GetReal, dll.fmi2SetReal
+    no_set_prior = fmi2False if restored else fmi2True
+    out_refs, out_values = (fmi2ValueReference * len(outputs))(*outputs), \
+        (fmi2Real * len(outputs))()
+    in_refs, in_values = (fmi2ValueReference * len(inputs))(*inputs), (fmi2Real * len(inputs))()
+    out_count, in_count = len(outputs), len(inputs)
+
+    def step(t: float, h: float) -> None:
+        status = do_step(component, t, h, no_set_prior)
+        if status > fmi2Warning:
+            raise FMICallException("fmi2DoStep", status)
+
+    def get() -> list[float]:
+        status = get_real(component, out_refs, out_count, out_values)
+        if status > fmi2Warning:
+            raise FMICallException("fmi2GetReal", status)
+        return out_values[:]
+
+    def set_inputs(*values: float) -> None:
+        in_values[:] = values
+        status = set_real(component, in_refs, in_count, in_values)
+        if status > fmi2Warning:
+            raise FMICallException("fmi2SetReal", status)
+
+    return step, get, set_inputs
 
 
 def _failure(instance: _Instance, error: FMICallException, t: float,

@@ -1,11 +1,11 @@
 """The FIAC design equations written out again from the paper and the spec, for the tests.
 
 Nothing here calls :mod:`fiac.core`: every term is spelled as the paper (or, for the corrected
-formulation, ``shared/spec/fiac-spec.md``) writes it, in the most literal form, without the
-core's bounded or factored rewrites. Stage 1 is written in the paper's error coordinates
-(e1 = x1 - x_d with the error bounds (11)); the partial derivatives of (12) are written out
-by hand. The tests compare the core's outputs and state rates with :func:`evaluate`, and
-check the design dynamics against finite differences.
+formulation, the project's specification, summarised in the README's notes) writes it, in the
+most literal form, without the core's bounded or factored rewrites. Stage 1 is written in
+the paper's error coordinates (e1 = x1 - x_d with the error bounds (11)); the partial
+derivatives of (12) are written out by hand. The tests compare the core's outputs and state
+rates with :func:`evaluate`, and check the design dynamics against finite differences.
 """
 
 from __future__ import annotations

@@ -8,7 +8,7 @@ estimate d̂1 (17) never reach u in this formulation.
 track the virtual control in the transformed coordinates: x2c is clipped into the band of x2
 shrunk by the margin m, filtered by τ·x2f' = x2c_sat - x2f (dynamic surface control), and
 z2 = T2(x2) - T2(x2f) takes the place of s2 in (31)-(33), with the cross term -μ1·s1·q/μ2
-that cancels μ1·q·z2 in ṡ1. See ``shared/spec/fiac-spec.md`` and the README's notes.
+that cancels μ1·q·z2 in ṡ1. See the README's "Notes on the paper" for the derivation.
 
 :class:`FIACController` is a sampled component: initialise at t0 from the measurement, then
 step over [t, t + h] given the measurement at t + h. Its own states (s0, the observer state,
