@@ -19,7 +19,8 @@ $(STAMP): pyproject.toml
 
 fmus: $(FMUS)
 
-$(FMUS) &: $(STAMP) build_fmu.py $(wildcard fmu_src/python/*.py) $(wildcard fiac/core/*.py)
+$(FMUS) &: $(STAMP) build_fmu.py $(wildcard fmu_src/python/*.py) $(wildcard fmu_src/native/*) \
+		$(wildcard fiac/core/*.py) $(wildcard fiac/container.py)
 	$(BIN)/python build_fmu.py
 
 run: $(FMUS)
@@ -30,4 +31,4 @@ test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
 clean:
-	rm -rf models/*.fmu models/*.ssp results crosscheck .pytest_cache
+	rm -rf models/*.fmu models/*.ssp models/native results crosscheck .pytest_cache
