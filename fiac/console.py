@@ -13,8 +13,7 @@ from collections.abc import Callable, Iterator, Mapping
 from contextlib import ExitStack, contextmanager
 
 from fiac.core.errors import FiacError
-from fiac.core.parameters import BY_NAME, Parameter, formulation_code
-from fiac.validation import closest
+from fiac.core.parameters import BY_NAME, Parameter, closest, formulation_code
 
 #: Runs expected to take longer than this (seconds) show a progress bar.
 PROGRESS_DELAY = 2.0

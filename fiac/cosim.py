@@ -25,7 +25,6 @@ for ``%``, which the logger undoes.
 
 from __future__ import annotations
 
-import difflib
 import itertools
 import math
 import numbers
@@ -57,7 +56,7 @@ from fmpy.fmi2 import (
 from fmpy.model_description import ModelDescription, ScalarVariable
 
 from fiac.core.errors import FiacError
-from fiac.core.parameters import BY_NAME, CONTROLLER, PLANT, signals
+from fiac.core.parameters import BY_NAME, CONTROLLER, PLANT, closest, signals
 from fiac.fmi3_slave import FMI2_TYPES, Fmi3Slave
 from fiac.simulate import (
     COLUMNS,
@@ -250,12 +249,6 @@ class _Instance:
 # Parameters.
 
 
-def _close_matches(name: str, names: list[str]) -> str:
-    """ "; did you mean a, b?" for the names closest to ``name``, or ""."""
-    matches = difflib.get_close_matches(name, names, n=5)
-    return f"; did you mean {', '.join(matches)}?" if matches else ""
-
-
 def split_parameters(parameters: Mapping[str, object] | None = None,
                      ) -> tuple[dict[str, object], dict[str, object]]:
     """(plant values, controller values) of one flat mapping, by :mod:`fiac.core.parameters`.
@@ -268,7 +261,7 @@ def split_parameters(parameters: Mapping[str, object] | None = None,
     for name, value in (parameters or {}).items():
         declared = BY_NAME.get(name)
         if declared is None:
-            raise CosimError(f"unknown parameter {name!r}{_close_matches(name, list(BY_NAME))}")
+            raise CosimError(f"unknown parameter {name!r}{closest(name, list(BY_NAME))}")
         (plant if declared.fmu == PLANT else controller)[name] = value
     return plant, controller
 
@@ -379,7 +372,7 @@ class CoSimulation:
             route = self._routes.get(name)
             if route is None:
                 raise CosimError(f"unknown parameter {name!r}"
-                                 f"{_close_matches(str(name), list(self._routes))}")
+                                 f"{closest(str(name), list(self._routes))}")
             role, variable = route
             refs, values = grouped[role].setdefault(variable.type, ([], []))
             refs.append(variable.valueReference)

@@ -39,14 +39,13 @@ import numpy as np
 from fiac.analysis import summary
 from fiac.console import CommandError, format_table, parameters_from, parse_value
 from fiac.core.errors import ParameterError
-from fiac.core.parameters import BY_NAME, Parameter, Value
+from fiac.core.parameters import BY_NAME, Parameter, Value, closest
 from fiac.cosim import CoSimulation
 from fiac.simulate import SimulationResult, communication_points, result_dtype
 from fiac.validation import (
     SettingsError,
     check_files,
     check_parameters,
-    closest,
     models_folder,
     require_extra,
 )

@@ -10,7 +10,6 @@ hosts that are not fiac.
 
 from __future__ import annotations
 
-import difflib
 import zipfile
 from collections.abc import Iterable, Mapping
 from pathlib import Path
@@ -23,6 +22,7 @@ from fiac.core.parameters import (
     CONTROLLER,
     PLANT,
     Value,
+    closest,
     defaults,
     formulation_code,
     resolve,
@@ -49,17 +49,6 @@ def show(value: object) -> str:
     if isinstance(value, (int, float)):
         return f"{value:g}"
     return repr(value)
-
-
-def closest(name: str, names: Iterable[str]) -> str:
-    """ "; did you mean k0?" for the known names closest to ``name`` (a name differing only in
-    case comes first), or ""."""
-    names = list(names)
-    by_lower = {known.lower(): known for known in names}
-    same = [by_lower[name.lower()]] if name.lower() in by_lower else []
-    near = difflib.get_close_matches(name.lower(), list(by_lower), n=3)
-    matches = list(dict.fromkeys([*same, *(by_lower[match] for match in near)]))
-    return f"; did you mean {', '.join(matches)}?" if matches else ""
 
 
 def check_value(name: str, value: object) -> Value:

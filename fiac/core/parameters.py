@@ -10,6 +10,7 @@ Standard library only: this module is shipped inside the FMUs.
 
 from __future__ import annotations
 
+import difflib
 import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
@@ -294,6 +295,17 @@ def retuned(fmu: str, values: Mapping[str, Value], name: str, value: object,
     if not BY_NAME[name].tunable and resolved[name] != values[name]:
         raise ParameterError(name, resolved[name], f"{values[name]!r} (fixed during a run)")
     return resolved
+
+
+def closest(name: str, names: Iterable[str]) -> str:
+    """ "; did you mean k0?" for the known names closest to ``name`` (a name differing only in
+    case comes first), or ""."""
+    names = list(names)
+    by_lower = {known.lower(): known for known in names}
+    same = [by_lower[name.lower()]] if name.lower() in by_lower else []
+    near = difflib.get_close_matches(name.lower(), list(by_lower), n=3)
+    matches = list(dict.fromkeys([*same, *(by_lower[match] for match in near)]))
+    return f"; did you mean {', '.join(matches)}?" if matches else ""
 
 
 def formulation_code(name_or_code: object) -> int:
