@@ -161,9 +161,9 @@ def test_tunable_change_during_a_run_equals_the_python_core(new_native_instance:
 
 def test_c_hypot_is_cpythons_not_libms(native_fmu_paths: dict[str, Path],
                                       tmp_path: Path) -> None:
-    """pymath.c's python_hypot, compiled from the FMU's sources, against math.hypot (2 and 81
-    values, as in (32) and theta_hat_norm); libm's hypot differs in the last bit here and
-    there, which is why the core does not call it."""
+    """pymath.c's python_hypot, compiled from the FMU's sources, against math.hypot(w, eps_u)
+    of (32), magnitudes from 1e-12 to 1e12 and zeros; libm's hypot differs in the last bit
+    here and there, which is why the core does not call it."""
     with zipfile.ZipFile(native_fmu_paths[CONTROLLER]) as archive:
         for name in ("pymath.c", "pymath.h", "errors.h", "errors.c"):
             (tmp_path / name).write_bytes(archive.read(f"sources/{name}"))
@@ -173,19 +173,21 @@ def test_c_hypot_is_cpythons_not_libms(native_fmu_paths: dict[str, Path],
                     "-lm"], check=True, capture_output=True, timeout=120)
     library = ctypes.CDLL(str(library_path))
     library.python_hypot.restype = ctypes.c_double
-    library.python_hypot.argtypes = [ctypes.POINTER(ctypes.c_double), ctypes.c_int]
+    library.python_hypot.argtypes = [ctypes.c_double, ctypes.c_double]
     libm = ctypes.CDLL(ctypes.util.find_library("m"))
     libm.hypot.restype = ctypes.c_double
     libm.hypot.argtypes = [ctypes.c_double, ctypes.c_double]
     rng = np.random.default_rng(12)
     libm_differs = 0
-    for count in [2] * 20000 + [81] * 2000:
-        values = rng.uniform(-1.0, 1.0, count) * 10.0 ** rng.uniform(-12.0, 12.0, count)
-        values[rng.random(count) < 0.1] = 0.0
+    for _ in range(40000):
+        values = rng.uniform(-1.0, 1.0, 2) * 10.0 ** rng.uniform(-12.0, 12.0, 2)
+        values[rng.random(2) < 0.1] = 0.0
         expected = math.hypot(*values)
-        assert library.python_hypot((ctypes.c_double * count)(*values), count) == expected
-        if count == 2:
-            libm_differs += libm.hypot(*values) != expected
+        assert library.python_hypot(*values) == expected
+        libm_differs += libm.hypot(*values) != expected
+    for special in ([math.inf, math.nan], [math.nan, 1.0], [0.0, -0.0], [5e-324, 5e-324]):
+        expected, got = math.hypot(*special), library.python_hypot(*special)
+        assert got == expected or (math.isnan(expected) and math.isnan(got)), special
     assert libm_differs > 0
 
 

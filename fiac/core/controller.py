@@ -251,7 +251,9 @@ class FIACController:
             if limited != u and self.use_conditional_integration:
                 s0_rate = 0.0  # hold s0 while u is at a limit
             u = limited
-        theta_hat_norm = math.hypot(*self.theta_hat)
+        # ‖Θ̂‖ as the square root of a plain left-to-right sum of squares, which C repeats
+        # bit for bit at a fraction of the cost of math.hypot's compensated algorithm
+        theta_hat_norm = math.sqrt(sum(map(operator.mul, self.theta_hat, self.theta_hat)))
         if not math.isfinite(u + u_c + x2c + s1 + z + d1_hat + theta_hat_norm + self.r
                              + self.epsv_hat + vartheta):
             raise FiacError(f"t = {t:.6g} s: the controller's signals are not finite (u = {u!r},"

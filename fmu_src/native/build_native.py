@@ -37,9 +37,11 @@ LAYER_SOURCE = "cosimulation.c"
 #: The FMI 2.0 headers (from fmpy's c-code folder).
 FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 
-#: gcc's flags: the language and warnings of the house, and IEEE arithmetic as written.
+#: gcc's flags: the language and warnings of the house, IEEE arithmetic as written, and
+#: link-time optimisation (the core's small functions, one file per concept, are inlined
+#: across files: 5 % of a controller step, measured with benchmarks/controller_step.c).
 CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-O2", "-ffp-contract=off",
-          "-fno-fast-math", "-fPIC", "-fvisibility=hidden")
+          "-fno-fast-math", "-flto", "-fPIC", "-fvisibility=hidden")
 
 #: Where the FMUs go inside the models folder.
 NATIVE_DIR = Path("native") / "2.0"

@@ -58,7 +58,7 @@ static FiacStatus evaluate(FIACController *c, double t, double x1, double x2, Fi
     const double lo2 = band.b2_lower, hi2 = band.b2_upper;
     double theta1, theta2, s1, mu1, s2, mu2, gain, d1_hat, x2c, s0_rate, band_term;
     double z, q, feedback, cross, x2f = c->x2f, x2f_rate, rho_value, network_term, phi;
-    double tanh_z, B, u_c, vartheta, u, theta_hat_norm, pair[2];
+    double tanh_z, B, u_c, vartheta, u, theta_hat_norm;
     double activations[RBFNN_NODES];
     char text[6][FIAC_REPR_SIZE], when[FIAC_REPR_SIZE];
     FiacStatus status;
@@ -135,9 +135,7 @@ static FiacStatus evaluate(FIACController *c, double t, double x1, double x2, Fi
     if (p->use_robust_input) {
         const double a = vartheta * B * u_c;
         const double w = z * a;
-        pair[0] = w;
-        pair[1] = p->eps_u;
-        u = -a * (w / python_hypot(pair, 2)); /* (32) */
+        u = -a * (w / python_hypot(w, p->eps_u)); /* (32) */
     } else {
         u = u_c;
     }
@@ -148,7 +146,12 @@ static FiacStatus evaluate(FIACController *c, double t, double x1, double x2, Fi
         }
         u = limited;
     }
-    theta_hat_norm = python_hypot(c->theta_hat, RBFNN_NODES);
+    /* sqrt(sum(map(mul, theta_hat, theta_hat))): squares added left to right, as Python 3.11 */
+    theta_hat_norm = 0.0;
+    for (i = 0; i < RBFNN_NODES; ++i) {
+        theta_hat_norm += c->theta_hat[i] * c->theta_hat[i];
+    }
+    theta_hat_norm = sqrt(theta_hat_norm);
     if (!isfinite(u + u_c + x2c + s1 + z + d1_hat + theta_hat_norm + c->r + c->epsv_hat
                   + vartheta)) {
         return fiac_fail(error, FIAC_FAILURE,

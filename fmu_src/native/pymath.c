@@ -52,32 +52,24 @@ static double vector_norm(const double *magnitudes, int count, double largest)
     return (h + x / (2.0 * h)) / scale; /* differential correction of the square root */
 }
 
-double python_hypot(const double *values, int count)
+double python_hypot(double x, double y)
 {
-    double magnitudes[81];
-    double largest = 0.0;
-    int found_nan = 0, i;
+    double magnitudes[2];
+    double largest;
 
-    if (count > 81) {
-        count = 81;
-    }
-    for (i = 0; i < count; ++i) {
-        magnitudes[i] = fabs(values[i]);
-        found_nan |= isnan(magnitudes[i]);
-        if (magnitudes[i] > largest) {
-            largest = magnitudes[i];
-        }
-    }
+    magnitudes[0] = fabs(x);
+    magnitudes[1] = fabs(y);
+    largest = magnitudes[1] > magnitudes[0] ? magnitudes[1] : magnitudes[0];
     if (isinf(largest)) {
         return largest;
     }
-    if (found_nan) {
+    if (isnan(magnitudes[0]) || isnan(magnitudes[1])) {
         return NAN;
     }
-    if (largest == 0.0 || count <= 1) {
+    if (largest == 0.0) {
         return largest;
     }
-    return vector_norm(magnitudes, count, largest);
+    return vector_norm(magnitudes, 2, largest);
 }
 
 double python_max(double a, double b)
@@ -93,10 +85,13 @@ double python_min(double a, double b)
 FiacStatus substep_count(double h, double step_max, int *count, FiacError *error)
 {
     double n = ceil(h / step_max - 1e-9);
+    *count = 1;
     if (isnan(n) || n >= (double)INT_MAX) {
         return fiac_fail(error, FIAC_FAILURE, "cannot divide a step of %g s into substeps of at "
                          "most %g s", h, step_max);
     }
-    *count = n < 1.0 ? 1 : (int)n;
+    if (n > 1.0) {
+        *count = (int)n;
+    }
     return FIAC_OK;
 }

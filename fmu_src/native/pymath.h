@@ -8,10 +8,10 @@
 /* math.pi */
 #define PYTHON_PI 3.141592653589793
 
-/* math.hypot(*values) of CPython 3.10/3.11 (Modules/mathmodule.c, vector_norm): scaled,
+/* math.hypot(x, y) of CPython 3.10/3.11 (Modules/mathmodule.c, vector_norm): scaled,
  * Veltkamp-split squares, compensated sum, one differential correction of the square root.
- * Not libm's hypot, which differs in the last bit. Reads at most 81 values. */
-double python_hypot(const double *values, int count);
+ * Not libm's hypot, which differs in the last bit. */
+double python_hypot(double x, double y);
 
 /* max(a, b) and min(a, b) of Python: the first argument unless the second compares greater
  * (smaller), so a NaN first argument is returned as it is. */
@@ -19,7 +19,8 @@ double python_max(double a, double b);
 double python_min(double a, double b);
 
 /* n = max(1, math.ceil(h / step_max - 1e-9)), the substep count of the cores; a FIAC_FAILURE
- * where Python's ceil would raise (inf, NaN) or the count does not fit an int. */
+ * where Python's ceil would raise (inf, NaN) or the count does not fit an int (count is then
+ * 1). */
 FiacStatus substep_count(double h, double step_max, int *count, FiacError *error);
 
 #endif
