@@ -38,9 +38,11 @@ LAYER_SOURCE = "cosimulation.c"
 FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 
 #: gcc's flags: the language and warnings of the house, IEEE arithmetic as written, and
-#: link-time optimisation (the core's small functions, one file per concept, are inlined
-#: across files: 5 % of a controller step, measured with benchmarks/controller_step.c).
-CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-O2", "-ffp-contract=off",
+#: speed measured with benchmarks/controller_step.c: link-time optimisation (the core's small
+#: functions, one file per concept, are inlined across files: 5 % of a controller step) and
+#: -O3, whose vectorised loops over the 81 weights compute each element as written (sums keep
+#: their order: no reassociation without -ffast-math): 17 %.
+CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-O3", "-ffp-contract=off",
           "-fno-fast-math", "-flto", "-fPIC", "-fvisibility=hidden")
 
 #: Where the FMUs go inside the models folder.
