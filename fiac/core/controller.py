@@ -221,9 +221,9 @@ class FIACController:
             x2f_rate = (x2c_sat - x2f) / self.filter_tau  # τ·x2f' = x2c_sat - x2f
             theta_f = checked_angle(t, "x2f", x2f, lo2, hi2)
             z, q = difference_and_slope(theta2, theta_f, x2, x2f, lo2, hi2)  # z2, q
-            mu2f = mu(math.tan(theta_f), lo2, hi2)
-            lf = band_rate(x2f, math.tan(theta_f), lo2, hi2, band.b2_lower_rate,
-                           band.b2_upper_rate)
+            s2f = math.tan(theta_f)  # (12) of x2f
+            mu2f = mu(s2f, lo2, hi2)
+            lf = band_rate(x2f, s2f, lo2, hi2, band.b2_lower_rate, band.b2_upper_rate)
             feedback = -self.k2 * z / mu2
             band_term += (mu2f * x2f_rate + lf) / mu2
             cross = -mu1 * s1 * q / mu2
@@ -251,9 +251,7 @@ class FIACController:
             if limited != u and self.use_conditional_integration:
                 s0_rate = 0.0  # hold s0 while u is at a limit
             u = limited
-        # ‖Θ̂‖ as the square root of a plain left-to-right sum of squares, which C repeats
-        # bit for bit at a fraction of the cost of math.hypot's compensated algorithm
-        theta_hat_norm = math.sqrt(sum(map(operator.mul, self.theta_hat, self.theta_hat)))
+        theta_hat_norm = math.sqrt(sum(map(operator.mul, self.theta_hat, self.theta_hat)))  # ‖Θ̂‖
         if not math.isfinite(u + u_c + x2c + s1 + z + d1_hat + theta_hat_norm + self.r
                              + self.epsv_hat + vartheta):
             raise FiacError(f"t = {t:.6g} s: the controller's signals are not finite (u = {u!r},"

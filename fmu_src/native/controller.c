@@ -97,7 +97,7 @@ static FiacStatus evaluate(FIACController *c, double t, double x1, double x2, Fi
         const double width = hi2 - lo2;
         const double margin = p->saturation_margin * width;
         const double x2c_sat = python_min(python_max(x2c, lo2 + margin), hi2 - margin);
-        double theta_f, mu2f, lf;
+        double theta_f, s2f, mu2f, lf;
         if (p->use_conditional_integration && (x2c - x2c_sat) * s1 < 0.0) {
             s0_rate = 0.0; /* hold s0 while x2c is clipped and s1 pushes it further out */
         }
@@ -108,8 +108,9 @@ static FiacStatus evaluate(FIACController *c, double t, double x1, double x2, Fi
             return status;
         }
         difference_and_slope(theta2, theta_f, x2, x2f, lo2, hi2, &z, &q); /* z2, q */
-        mu2f = mu(tan(theta_f), lo2, hi2);
-        lf = band_rate(x2f, tan(theta_f), lo2, hi2, band.b2_lower_rate, band.b2_upper_rate);
+        s2f = tan(theta_f); /* (12) of x2f */
+        mu2f = mu(s2f, lo2, hi2);
+        lf = band_rate(x2f, s2f, lo2, hi2, band.b2_lower_rate, band.b2_upper_rate);
         feedback = -p->k2 * z / mu2;
         band_term += (mu2f * x2f_rate + lf) / mu2;
         cross = -mu1 * s1 * q / mu2;
