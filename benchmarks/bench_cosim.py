@@ -3,7 +3,8 @@
 Usage: ``.venv/bin/python benchmarks/bench_cosim.py [--repeats 5] [--models models]
 [--write-readme]`` (build the FMUs first with ``python build_fmu.py``: the pythonfmu pair in
 ``models/``, the native pair in ``models/native/2.0/``). Measures, alternating the candidates
-of the fiac master and taking the median of the repeats:
+of the fiac master and taking the median of the repeats (of a ratio: the median of the ratios
+within each repeat, which the machine's drifting speed affects least):
 
 a. the pythonfmu transport floor: the fiac master's loop over two do-nothing pythonfmu FMUs
    with the inputs and outputs of the real ones (built here);
@@ -279,12 +280,13 @@ def measure(models: Path, repeats: int) -> dict[str, float]:
                 for key, run in candidates.items():
                     times[key].append(timed(run))
         results = {key: statistics.median(values) / STEPS * 1e6 for key, values in times.items()}
+        for ratio in ("g/f", "b/g", "b/a"):  # paired within a repeat: the machine's speed drifts
+            top, bottom = ratio.split("/")
+            results[ratio] = statistics.median(
+                t / b for t, b in zip(times[top], times[bottom], strict=True))
         results.update(c_measurements(host, driver, directories, repeats))
     results["d_controller"], results["d_plant"] = step_microseconds(repeats)
     results.update(sweep_rates({"python": models, "native": native}, max(1, repeats // 2)))
-    results["g/f"] = results["g"] / results["f"]
-    results["b/g"] = results["b"] / results["g"]
-    results["b/a"] = results["b"] / results["a"]
     return results
 
 
@@ -303,7 +305,8 @@ def tables(r: dict[str, float], repeats: int, load: str) -> str:
     lines = [
         f"Machine: {platform.machine()}, {os.cpu_count()} cores, {platform.system()}, Python "
         f"{platform.python_version()}; load average {load}; median of "
-        f"{repeats} repeats (sweeps: best of {max(1, repeats // 2)}). 20 s at 1 ms, case 1.",
+        f"{repeats} repeats (b/a, g/f, b/g: median of the ratios within a repeat; sweeps: best "
+        f"of {max(1, repeats // 2)}). 20 s at 1 ms, case 1.",
         "",
         "| | what | pythonfmu | native | native speed-up |",
         "|---|---|---|---|---|",

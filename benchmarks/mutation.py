@@ -126,6 +126,12 @@ EQUIVALENT: dict[str, str] = {
         'z (z2 or s2) is a difference of tangents of checked angles: always finite',
     'controller:255: drop right: u + u_c + x2c + s1 -> u + u_c + x2c':
         's1 is the tangent of a checked angle: always finite',
+    'controller:255: drop right: u + u_c -> u':
+        'u_c is finite whenever the rest of the check is: with |Θ̂| finite the network term '
+        'is at most |Θ̂|·|Φ| < 1.4e154·9·11 (|b| <= 10), the other terms of (31) are finite '
+        'for checked angles and finite states, and ε̂_v·tanh(z/α), the only one that can '
+        'come near 1.8e308, is alone there (B >= 1 only shrinks it); the term stays as a '
+        'guard',
 }
 
 

@@ -586,8 +586,9 @@ def test_a_diverging_plant_is_reported_and_its_state_kept(u: float):
 
 @pytest.mark.parametrize("robust", [True, False])
 def test_an_overflowing_network_term_is_refused_even_when_u_is_clipped(robust: bool):
-    """Weights of 1.5e307 keep |Θ̂| finite (9·1.5e307) but Θ̂ᵀΦ overflows: u_c is then
-    infinite, and u clipped by its limits would look finite; the evaluation must refuse it."""
+    """Weights of 1.5e307 overflow Θ̂ᵀΦ, so u_c is infinite, and u clipped by its limits would
+    look finite; the evaluation must refuse it (|Θ̂|, a square root of a sum of squares,
+    overflows with it)."""
     from fiac.core.errors import FiacError
 
     p = {**defaults("controller"), "use_u_limits": True, "use_robust_input": robust}
