@@ -171,6 +171,11 @@ class Instance:
                 self.fatal = True
             raise
 
+    def terminate(self) -> None:
+        """fmi2Terminate (free() then only frees the instance)."""
+        self.call(self.slave.terminate)
+        self.initialized = False
+
     def free(self) -> None:
         """terminate (if initialised) and freeInstance, once; never after a fatal status."""
         assert not self.fatal

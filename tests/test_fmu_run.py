@@ -47,6 +47,20 @@ def test_outputs_follow_the_inputs_during_initialization(new_instance) -> None:
     assert controller.get("u") == [core.u]
 
 
+@pytest.mark.parametrize("family", ["new_instance", "new_native_instance"])
+def test_outputs_after_terminate_are_the_final_values(family: str, request, harness) -> None:
+    """After fmi2Terminate "the final values of all variables can be inquired" (FMI 2.0,
+    fmi2Terminate): both families return those of the last step, not of the initialisation."""
+    new = request.getfixturevalue(family)
+    plant, controller = new("plant"), new("controller")
+    rows = harness.closed_loop(plant, controller, [H] * 50)
+    final = plant.outputs(), controller.outputs()
+    assert final[0]["x1"] == rows[-1][1] and final[1]["u"] == rows[-1][4] != rows[0][4]
+    plant.terminate()
+    controller.terminate()
+    assert (plant.outputs(), controller.outputs()) == final
+
+
 @pytest.mark.parametrize(("plant_values", "controller_values"), [
     ({}, {}),
     ({"disturbance_case": 3, "x1_start": 1.0}, {"formulation": 1, "use_rbfnn": False,

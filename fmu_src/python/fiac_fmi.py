@@ -149,9 +149,9 @@ class FiacSlave(Fmi2Slave):
                      f"{self._parameters[parameter.name]!r} kept", Fmi2Status.warning)
 
     def _output(self, name: str) -> float:
-        """An output's value: the core's once stepping; during initialisation it reflects the
-        current inputs."""
-        if self._mode == STEPPING:
+        """An output's value: the core's once stepping, and after fmi2Terminate (FMI 2.0: the
+        final values); during initialisation it reflects the current inputs."""
+        if self._mode in (STEPPING, TERMINATED) and self._core is not None:
             return getattr(self._core, name)
         if self._mode == INITIALIZATION and self._stale:
             try:
