@@ -161,12 +161,13 @@ def limits_section(case: int = 3) -> str:
         label = "none (paper)" if limit is None else f"\\|u\\| <= {limit:g}"
         result = simulate_sampled({"disturbance_case": case}, settings)
         runs["no limit" if limit is None else f"|u| <= {limit:g}"] = result
-        row = summary(result)
+        row, exit_ = summary(result), band_exit(result)
         u = result.data["u"]
         at_limit = 0.0 if limit is None else float(np.mean(np.abs(u) >= limit))
         where = (f"{result.violation.state} left its {result.violation.edge} band at "
                  f"{result.violation.time:.2f} s" if result.violation else row["status"])
-        lines.append(f"| {label} | {where} | {_margin(row, 'x1')} | {_margin(row, 'x2')} | "
+        lines.append(f"| {label} | {where} | {_margin(row, 'x1', exit_)} | "
+                     f"{_margin(row, 'x2', exit_)} | "
                      f"{_number(row['tracking_error'])} | {_number(row['max_abs_u'])} | "
                      f"{at_limit:.1%} | {_number(float(np.max(np.abs(result.data['s0']))))} |")
     docs = README.parent / "docs"
