@@ -17,6 +17,21 @@ def test_generated_tables_are_current(name: str):
         f"README section {name!r} is stale: run python -m fiac.experiments {name}")
 
 
+@pytest.mark.parametrize("name", ["windup", "limits"])
+def test_recorded_experiments_are_current(name: str, tmp_path, monkeypatch):
+    """Two of the recorded experiments (no timings in them, a few seconds each) regenerated:
+    their generators run, and the README holds what they give (the figures go to tmp_path)."""
+    from fiac import experiments
+
+    text = README.read_text(encoding="utf-8")
+    (tmp_path / "docs").mkdir()
+    monkeypatch.setattr(experiments, "README", tmp_path / "README.md")
+    assert replace_section(text, name, SECTIONS[name]()) == text, (
+        f"README section {name!r} is stale: run python -m fiac.experiments {name}")
+    if name == "limits":
+        assert (tmp_path / "docs" / "limits_x2.png").stat().st_size > 10_000
+
+
 def test_every_generated_section_is_present():
     text = README.read_text(encoding="utf-8")
     for name in SECTIONS:
