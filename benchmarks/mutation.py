@@ -37,8 +37,8 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-MODULES = ("bounds", "transformation", "observer", "rbfnn", "dynamic_signal", "controller",
-           "plant", "disturbances")
+MODULES = ("bounds", "transformation", "observer", "rbfnn", "dynamic_signal", "substeps",
+           "controller", "plant", "disturbances")
 TESTS = ("tests/test_equations.py", "tests/test_design_dynamics.py",
          "tests/test_core_equations.py", "tests/test_plant.py")
 TIMEOUT = 120
@@ -46,87 +46,81 @@ TIMEOUT = 120
 #: Surviving mutants that no input can distinguish from the original, with the argument.
 #: Keyed by "module:line: original -> mutant".
 EQUIVALENT: dict[str, str] = {
-    'controller:73: drop right: (0.0,) * len(SCALAR_STATES) -> (0.0,)':
+    'substeps:27: comparison: ratio <= 1.0 -> ratio < 1.0':
+        'at ratio = 1 exactly the mutant goes on to ceil(1.0), which is 1 as well',
+    'controller:74: drop right: (0.0,) * len(SCALAR_STATES) -> (0.0,)':
         'the cached rates before the first evaluation: initialize(), set_state() and '
         'evaluate_at() overwrite them before anything reads them (step() refuses an '
         'uninitialised controller, state_rates() is valid after an evaluation only)',
-    'controller:73: drop left: (0.0,) * len(SCALAR_STATES) -> len(SCALAR_STATES)':
+    'controller:74: drop left: (0.0,) * len(SCALAR_STATES) -> len(SCALAR_STATES)':
         'as above: the cached rates before the first evaluation are never read',
-    'controller:73: constant: 0.0 -> 1.0':
+    'controller:74: constant: 0.0 -> 1.0':
         'as above: the cached rates before the first evaluation are never read',
-    'controller:75: constant: 0.0 -> 1.0':
+    'controller:76: constant: 0.0 -> 1.0':
         'the Θ̂ drive before the first evaluation: every evaluation sets it before a '
         'step reads it',
-    'controller:113: swap arguments 1, 2: initial_observer_state(self.observer_gain, x1) '
+    'controller:114: swap arguments 1, 2: initial_observer_state(self.observer_gain, x1) '
     '-> initial_observer_state(x1, self.observer_gain)':
         'the arguments commute (the function is symmetric in them): -L·x1',
-    'controller:202: swap arguments 2, 3: disturbance_estimate(self.observer_state, '
+    'controller:203: swap arguments 2, 3: disturbance_estimate(self.observer_state, '
     'gain, x1) -> disturbance_estimate(self.observer_state, x1, gain)':
         'the arguments commute (the function is symmetric in them): α + L·x1',
-    'controller:223: swap arguments 1, 2: difference_and_slope(theta2, theta_f, x2, x2f, '
+    'controller:224: swap arguments 1, 2: difference_and_slope(theta2, theta_f, x2, x2f, '
     'lo2, hi2) -> difference_and_slope(theta_f, theta2, x2, x2f, lo2, hi2)':
         'the two angles enter only through cos θa·cos θb, which is symmetric',
-    'controller:230: swap arguments 1, 2: rho(x1, x2) -> rho(x2, x1)':
+    'controller:231: swap arguments 1, 2: rho(x1, x2) -> rho(x2, x1)':
         'the arguments commute (the function is symmetric in them): x1² + x2²',
-    'controller:233: swap arguments 2, 3: map(operator.mul, self.theta_hat, activations) '
+    'controller:234: swap arguments 2, 3: map(operator.mul, self.theta_hat, activations) '
     '-> map(operator.mul, activations, self.theta_hat)':
         'the arguments commute (the function is symmetric in them): Θ̂_j·Φ_j',
-    'controller:240: swap arguments 1, 2: nominal_dynamics(x1, x2) -> '
+    'controller:241: swap arguments 1, 2: nominal_dynamics(x1, x2) -> '
     'nominal_dynamics(x2, x1)':
         'the arguments commute (the function is symmetric in them): 0.2·sin(x1 + x2)',
-    'controller:246: swap arguments 1, 2: math.hypot(w, self.eps_u) -> '
+    'controller:247: swap arguments 1, 2: math.hypot(w, self.eps_u) -> '
     'math.hypot(self.eps_u, w)':
         'the arguments commute (the function is symmetric in them): √(w² + ε_u²)',
-    'controller:264: swap arguments 1, 2: dynamic_signal_rate(self.r, self.gamma0, '
+    'controller:265: swap arguments 1, 2: dynamic_signal_rate(self.r, self.gamma0, '
     'rho_value) -> dynamic_signal_rate(self.gamma0, self.r, rho_value)':
         'the arguments commute (the function is symmetric in them): ρ - γ0·r',
-    'plant:34: swap arguments 1, 2: nominal_dynamics(x1, x2) -> nominal_dynamics(x2, x1)':
+    'plant:35: swap arguments 1, 2: nominal_dynamics(x1, x2) -> nominal_dynamics(x2, x1)':
         'the arguments commute (the function is symmetric in them): 0.2·sin(x1 + x2)',
-    'controller:135: swap arguments 1, 2: max(1, math.ceil(h / self.controller_step_max '
-    '- 1e-09)) -> max(math.ceil(h / self.controller_step_max - 1e-09), 1)':
-        'max of two numbers in either order (ceil never returns NaN; a NaN h raises in '
-        'ceil first)',
-    'plant:65: swap arguments 1, 2: max(1, math.ceil(h / '
-    "float(self.parameters['plant_step_max']) - 1e-09)) -> max(math.ceil(h / "
-    "float(self.parameters['plant_step_max']) - 1e-09), 1)":
-        'max of two numbers in either order (ceil never returns NaN)',
-    'controller:217: swap arguments 1, 2: min(max(x2c, lo2 + margin), hi2 - margin) -> '
+    'controller:218: swap arguments 1, 2: min(max(x2c, lo2 + margin), hi2 - margin) -> '
     'min(hi2 - margin, max(x2c, lo2 + margin))':
         'min/max differ with the order of their arguments only for a NaN, and a NaN x2c '
         'is refused by the finiteness check of the same evaluation either way',
-    'controller:217: swap arguments 1, 2: max(x2c, lo2 + margin) -> max(lo2 + margin, '
+    'controller:218: swap arguments 1, 2: max(x2c, lo2 + margin) -> max(lo2 + margin, '
     'x2c)':
         'as above (only a NaN x2c tells the order, and it raises either way)',
-    'controller:250: swap arguments 1, 2: min(max(u, self.u_min), self.u_max) -> '
+    'controller:251: swap arguments 1, 2: min(max(u, self.u_min), self.u_max) -> '
     'min(self.u_max, max(u, self.u_min))':
         'only a NaN u tells the order of min/max, and u_c (hence the check) is then NaN '
         'too: it raises either way',
-    'controller:250: swap arguments 1, 2: max(u, self.u_min) -> max(self.u_min, u)':
+    'controller:251: swap arguments 1, 2: max(u, self.u_min) -> max(self.u_min, u)':
         'as above',
-    'controller:185: constant: True -> False':
+    'controller:186: constant: True -> False':
         'zip(strict=False) in the Euler step: Θ̂ and Φ always have 81 entries for any '
         'state from get_state() (the documented source of set_state)',
-    'controller:307: constant: True -> False':
+    'controller:308: constant: True -> False':
         'zip(strict=False) in state_rates(): Θ̂ and Φ always have 81 entries for any '
         'state from get_state()',
-    'plant:72: and/or: math.isfinite(x1) and math.isfinite(x2) and math.isfinite(zeta) '
+    'plant:73: and/or: math.isfinite(x1) and math.isfinite(x2) and math.isfinite(zeta) '
     '-> math.isfinite(x1) or math.isfinite(x2) or math.isfinite(zeta)':
         "no step leaves only some of x1, x2, ζ non-finite: an overflow of x2 reaches ζ' "
         "(x2²) and x1' within the same RK4 step, and an infinite ζ makes sin(ζ) of (61) "
         'raise first (u scanned over ±[1e140, 1e308] from the initial state)',
-    'controller:255: drop right: u + u_c + x2c + s1 + z + d1_hat + theta_hat_norm + '
+    'controller:256: drop right: u + u_c + x2c + s1 + z + d1_hat + theta_hat_norm + '
     'self.r + self.epsv_hat -> u + u_c + x2c + s1 + z + d1_hat + theta_hat_norm + self.r':
         'ε̂_v always enters u_c (ε̂_v·tanh(z/α), no switch): a non-finite ε̂_v makes u_c '
         'non-finite (inf·0 = NaN at z = 0), which the check still sees',
-    'controller:255: drop right: u + u_c + x2c + s1 + z + d1_hat -> u + u_c + x2c + s1 + '
+    'controller:256: drop right: u + u_c + x2c + s1 + z + d1_hat -> u + u_c + x2c + s1 + '
     'z':
         'x2c = ... - d̂1: a non-finite d̂1 makes x2c non-finite, which the check still '
         'sees',
-    'controller:255: drop right: u + u_c + x2c + s1 + z -> u + u_c + x2c + s1':
+    'controller:256: drop right: u + u_c + x2c + s1 + z -> u + u_c + x2c + s1':
         'z (z2 or s2) is a difference of tangents of checked angles: always finite',
-    'controller:255: drop right: u + u_c + x2c + s1 -> u + u_c + x2c':
+    'controller:256: drop right: u + u_c + x2c + s1 -> u + u_c + x2c':
         's1 is the tangent of a checked angle: always finite',
-    'controller:255: drop right: u + u_c -> u':
+    'controller:256: drop right: u + u_c -> u':
         'u_c is finite whenever the rest of the check is: with |Θ̂| finite the network term '
         'is at most |Θ̂|·|Φ| < 1.4e154·9·11 (|b| <= 10), the other terms of (31) are finite '
         'for checked angles and finite states, and ε̂_v·tanh(z/α), the only one that can '
@@ -137,7 +131,7 @@ EQUIVALENT: dict[str, str] = {
 
 #: Why a surviving mutant of the finiteness check is harmless, by key prefix.
 ARGUED: dict[str, str] = {
-    "controller:255: operator:": (
+    "controller:256: operator:": (
         "isfinite(a + b) and isfinite(a - b) differ only when a sum of finite values "
         "overflows (|sum| > 1.8e308): the original then reports finite signals as not "
         "finite, the mutant another such sum; no NaN or infinite output either way"),

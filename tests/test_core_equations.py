@@ -13,10 +13,11 @@ from fiac.core.bounds import bands
 from fiac.core.controller import FIACController
 from fiac.core.disturbances import TABLE_2, Disturbance, disturbance_for
 from fiac.core.dynamic_signal import phi_rho
-from fiac.core.errors import ConstraintViolation, NonFiniteInput, ParameterError
+from fiac.core.errors import ConstraintViolation, FiacError, NonFiniteInput, ParameterError
 from fiac.core.observer import disturbance_estimate, initial_observer_state, observer_state_rate
 from fiac.core.plant import FIACPlant
 from fiac.core.rbfnn import CENTRES, NODES, BiasRBFNN
+from fiac.core.substeps import MAX_SUBSTEPS, substep_count
 from fiac.core.transformation import (
     angle,
     band_rate,
@@ -258,3 +259,33 @@ def test_a_step_that_leaves_the_band_raises_and_restores_the_state():
         controller.step(1e-3, 1e-3, 7.0, 0.1)
     assert raised.value.time == pytest.approx(2e-3) and raised.value.state == "x1"
     assert (controller.get_state(), controller.u) == before
+
+
+@pytest.mark.parametrize(("h", "step_max", "n"), [
+    (1e-3, 1e-3, 1), (0.0, 1e-3, 1), (-1.0, 1e-3, 1), (-math.inf, 1e-3, 1), (1.5e-3, 1e-3, 2),
+    (2.5e-3, 1e-3, 3),
+    (1.1, 0.1, 11),  # 1.1/0.1 = 11.000000000000002: the 1e-9 keeps it at 11 substeps
+    (0.7, 0.1, 7),   # 0.7/0.1 = 6.999999999999999
+    (1.0, 1e-6, 1_000_000),
+    (1e6 + 1e-9, 1.0, 1_000_000)])  # h/step_max - 1e-9 is 1e6 exactly: the limit is allowed
+def test_substep_count(h: float, step_max: float, n: int):
+    assert substep_count(h, step_max) == n
+
+
+@pytest.mark.parametrize("h", [1.0 + 1e-6, 1e300, math.inf, math.nan])
+def test_a_step_of_too_many_substeps_is_refused_by_both_cores(h: float):
+    """More than MAX_SUBSTEPS substeps (or no number of them) is a FiacError at once, and the
+    controller and the plant keep their states: no step that runs for hours."""
+    assert MAX_SUBSTEPS == 1_000_000
+    with pytest.raises(FiacError, match=r"into substeps of at most 1e-06 s \(more than "
+                                        r"1000000 substeps\)"):
+        substep_count(h, 1e-6)
+    plant, controller = FIACPlant(), FIACController()
+    plant.initialize(0.0)
+    controller.initialize(0.0, plant.x1, plant.x2)
+    states = plant.get_state(), controller.get_state(), controller.u
+    for step in (lambda: plant.step(0.0, h * 1e3, 0.0),
+                 lambda: controller.step(0.0, h * 1e3, plant.x1, plant.x2)):
+        with pytest.raises(FiacError, match="more than 1000000 substeps"):
+            step()
+    assert (plant.get_state(), controller.get_state(), controller.u) == states

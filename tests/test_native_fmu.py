@@ -329,6 +329,25 @@ def test_band_exit_is_a_discard_with_everything_unchanged(new_native_instance: o
     assert "input u = nan is not finite" in plant.log.text(STATUS_DISCARD)
 
 
+@pytest.mark.parametrize("family", ["new_instance", "new_native_instance"])
+def test_a_step_of_too_many_substeps_is_a_discard(family: str, request: pytest.FixtureRequest,
+                                                  harness: object) -> None:
+    """h = 2000 s at the default 1 ms steps (2e6 substeps) and h = 1e300: both families
+    discard the step at once with the core's message and step on as if it had not been."""
+    new = request.getfixturevalue(family)
+    plant, controller = new("plant"), new("controller")
+    harness.start_loop(plant, controller)
+    before = plant.outputs(), controller.outputs()
+    for h in (2000.0, 1e300):
+        assert plant.step(0.0, h) == harness.DISCARD
+        assert controller.step(0.0, h) == harness.DISCARD
+        assert (plant.outputs(), controller.outputs()) == before
+        for instance in (plant, controller):
+            assert (f"cannot divide a step of {h:g} s into substeps of at most 0.001 s (more "
+                    "than 1000000 substeps)") in instance.log.text(STATUS_DISCARD)
+    assert len(harness.run_loop(plant, controller, 0.0, [1e-3] * 5)) == 5
+
+
 def test_invalid_tunable_change_is_a_discard_and_dropped(new_native_instance: object,
                                                          harness: object) -> None:
     plant, controller = new_native_instance("plant"), new_native_instance("controller")

@@ -38,6 +38,7 @@ from .observer import disturbance_estimate, initial_observer_state, observer_sta
 from .parameters import CONTROLLER, resolve, retuned
 from .plant import nominal_dynamics
 from .rbfnn import NODES, BiasRBFNN
+from .substeps import substep_count
 from .transformation import (
     band_rate,
     band_rate_over_mu,
@@ -132,7 +133,7 @@ class FIACController:
         _check_finite(t + h, x1, x2)
         saved = self._states()
         try:
-            n = max(1, math.ceil(h / self.controller_step_max - 1e-9))
+            n = substep_count(h, self.controller_step_max)
             dt = h / n
             x1_start, x2_start = self.x1_held, self.x2_held
             for i in range(n):

@@ -18,6 +18,7 @@ from collections.abc import Mapping
 from .disturbances import Disturbance, disturbance_for
 from .errors import FiacError, NonFiniteInput
 from .parameters import PLANT, resolve, retuned
+from .substeps import substep_count
 
 
 def nominal_dynamics(x1: float, x2: float) -> float:
@@ -62,7 +63,7 @@ class FIACPlant:
         """Integrate over [t, t + h] with u held (RK4 substeps of at most plant_step_max)."""
         if not math.isfinite(u):
             raise NonFiniteInput(t, "u", u)
-        n = max(1, math.ceil(h / float(self.parameters["plant_step_max"]) - 1e-9))
+        n = substep_count(h, float(self.parameters["plant_step_max"]))
         dt = h / n
         x1, x2, zeta = self.x1, self.x2, self.zeta
         try:

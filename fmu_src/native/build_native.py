@@ -30,7 +30,7 @@ from fmu_src.native import generate
 HERE = Path(__file__).resolve().parent
 
 #: The hand-written C files every native FMU carries (the core, then the layers).
-CORE_FILES = ("errors", "pymath", "bounds", "transformation", "observer", "rbfnn",
+CORE_FILES = ("errors", "pymath", "substeps", "bounds", "transformation", "observer", "rbfnn",
               "dynamic_signal", "disturbances", "plant", "controller")
 LAYER_HEADERS = ("model.h", "cosimulation.h")
 LAYER_SOURCE = "cosimulation.c"

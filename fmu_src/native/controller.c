@@ -10,6 +10,7 @@
 #include "observer.h"
 #include "plant.h"
 #include "pymath.h"
+#include "substeps.h"
 #include "transformation.h"
 
 FiacStatus controller_create(FIACController *controller, const ControllerParameters *values,

@@ -3,7 +3,7 @@
 
 #include <math.h>
 
-#include "pymath.h"
+#include "substeps.h"
 
 double nominal_dynamics(double x1, double x2)
 {

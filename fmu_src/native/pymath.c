@@ -1,8 +1,6 @@
-/* CPython 3.11's hypot and Python's min/max/ceil semantics (see pymath.h). */
+/* CPython 3.11's hypot and Python's min/max semantics (see pymath.h). */
 #include "pymath.h"
 
-#include <float.h>
-#include <limits.h>
 #include <math.h>
 
 #define VELTKAMP 134217729.0 /* 2^27 + 1: splits a double into two 26-bit halves */
@@ -80,18 +78,4 @@ double python_max(double a, double b)
 double python_min(double a, double b)
 {
     return b < a ? b : a;
-}
-
-FiacStatus substep_count(double h, double step_max, int *count, FiacError *error)
-{
-    double n = ceil(h / step_max - 1e-9);
-    *count = 1;
-    if (isnan(n) || n >= (double)INT_MAX) {
-        return fiac_fail(error, FIAC_FAILURE, "cannot divide a step of %g s into substeps of at "
-                         "most %g s", h, step_max);
-    }
-    if (n > 1.0) {
-        *count = (int)n;
-    }
-    return FIAC_OK;
 }

@@ -1,9 +1,7 @@
 /* What the Python core computes with CPython 3.11's own algorithms rather than the C library's,
- * and Python builtins whose exact semantics the C core needs (min, max, the substep count). */
+ * and Python builtins whose exact semantics the C core needs (min, max). */
 #ifndef FIAC_PYMATH_H
 #define FIAC_PYMATH_H
-
-#include "errors.h"
 
 /* math.pi */
 #define PYTHON_PI 3.141592653589793
@@ -17,10 +15,5 @@ double python_hypot(double x, double y);
  * (smaller), so a NaN first argument is returned as it is. */
 double python_max(double a, double b);
 double python_min(double a, double b);
-
-/* n = max(1, math.ceil(h / step_max - 1e-9)), the substep count of the cores; a FIAC_FAILURE
- * where Python's ceil would raise (inf, NaN) or the count does not fit an int (count is then
- * 1). */
-FiacStatus substep_count(double h, double step_max, int *count, FiacError *error);
 
 #endif
