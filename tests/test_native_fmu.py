@@ -185,7 +185,8 @@ def test_c_hypot_is_cpythons_not_libms(native_fmu_paths: dict[str, Path],
         expected = math.hypot(*values)
         assert library.python_hypot(*values) == expected
         libm_differs += libm.hypot(*values) != expected
-    for special in ([math.inf, math.nan], [math.nan, 1.0], [0.0, -0.0], [5e-324, 5e-324]):
+    for special in ([math.inf, math.nan], [math.nan, -math.inf], [math.nan, 1.0], [0.0, -0.0],
+                    [5e-324, 5e-324]):
         expected, got = math.hypot(*special), library.python_hypot(*special)
         assert got == expected or (math.isnan(expected) and math.isnan(got)), special
     assert libm_differs > 0

@@ -53,12 +53,17 @@ static double vector_norm(const double *magnitudes, int count, double largest)
 double python_hypot(double x, double y)
 {
     double magnitudes[2];
-    double largest;
+    double largest = 0.0; /* the largest magnitude that is not NaN, as CPython finds it */
+    int i;
 
     magnitudes[0] = fabs(x);
     magnitudes[1] = fabs(y);
-    largest = magnitudes[1] > magnitudes[0] ? magnitudes[1] : magnitudes[0];
-    if (isinf(largest)) {
+    for (i = 0; i < 2; ++i) {
+        if (magnitudes[i] > largest) {
+            largest = magnitudes[i];
+        }
+    }
+    if (isinf(largest)) { /* hypot(nan, inf) is inf */
         return largest;
     }
     if (isnan(magnitudes[0]) || isnan(magnitudes[1])) {
