@@ -33,6 +33,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave, defaultCallbacks, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 
 from fiac.core.parameters import BY_NAME, Value
+from fiac.engines.fmus import loop_calls
 from fiac.engines.result import SimulationResult, communication_points, result_dtype
 from fiac.violations import logged_exit
 
@@ -89,6 +90,8 @@ class MonitoredLoop:
                                modelIdentifier=self.description.coSimulation.modelIdentifier,
                                instanceName="fiac-monitored")
         self.slave.instantiate(callbacks=callbacks)
+        self._step, self._get, _ = loop_calls(self.slave, self.output_refs, [],
+                                              restored=False)
         self._fresh = True
 
     def _log(self, environment: object, instance: bytes | None, status: int,
@@ -136,33 +139,34 @@ class MonitoredLoop:
         self.messages = []
         steps = communication_points(0.0, stop_time, self.communication_step)
         points = [k * self.communication_step for k in range(steps)] + [stop_time]
-        rows = []
+        rows = np.empty((steps + 1, 1 + len(self.columns)))
+        reached = 0  # the rows recorded
         status, message, exit_ = "ok", "", None
         try:
             self._set({**parameters, SETTLE_PARAMETER: settle})
             self.slave.setupExperiment(startTime=0.0, stopTime=stop_time)
             self.slave.enterInitializationMode()
             self.slave.exitInitializationMode()
-            rows.append((0.0, *self.slave.getReal(self.output_refs)))
+            rows[0, 0], rows[0, 1:] = 0.0, self._get()
+            reached = 1
             for start, end in itertools.pairwise(points):
-                self.slave.doStep(currentCommunicationPoint=start,
-                                  communicationStepSize=end - start)
-                rows.append((end, *self.slave.getReal(self.output_refs)))
+                self._step(start, end - start)
+                rows[reached, 0], rows[reached, 1:] = end, self._get()
+                reached += 1
         except FMICallException as error:
-            reached = rows[-1][0] if rows else 0.0
+            last = rows[reached - 1, 0] if reached else 0.0
             detail = "; ".join(self.messages) or str(error)
             exit_ = logged_exit(detail)
             status = "error" if exit_ is None else "violation"
             inner = _INNER_TIME.search(detail)
             message = (f"stopped at t = {float(inner.group(1)):.6g} s" if inner else
-                       f"stopped in the communication step from t = {reached:g} s") + \
+                       f"stopped in the communication step from t = {last:g} s") + \
                 f" ({detail}: a band exit or a failure of the plant or the controller, which " \
                 "the container does not pass on; the fiac engine names it)"
-        data = np.zeros(len(rows), dtype=result_dtype())
-        for i, row in enumerate(rows):
-            data[i]["time"] = row[0]
-            for name, value in zip(self.columns, row[1:], strict=True):
-                data[i][name] = value
+        data = np.zeros(reached, dtype=result_dtype())
+        data["time"] = rows[:reached, 0]
+        for k, name in enumerate(self.columns, start=1):
+            data[name] = rows[:reached, k]
         return SimulationResult(data, status, message,
                                 None if exit_ is None else exit_.time,
                                 time.perf_counter() - clock, violation=exit_)

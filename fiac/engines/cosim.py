@@ -35,14 +35,7 @@ from types import TracebackType
 import numpy as np
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import (
-    FMU2Slave,
-    fmi2False,
-    fmi2Real,
-    fmi2True,
-    fmi2ValueReference,
-    fmi2Warning,
-)
+from fmpy.fmi2 import FMU2Slave
 from fmpy.model_description import ModelDescription, ScalarVariable
 
 from fiac.core.errors import FiacError
@@ -60,6 +53,7 @@ from fiac.engines.fmus import (
     LogRecord,
     Progress,
     fmu_paths,
+    loop_calls,
     status_label,
 )
 from fiac.engines.result import (
@@ -483,8 +477,8 @@ class CoSimulation:
         p_in = plant.fmu.input_refs
         iu, (i1, i2) = self._u_position, self._x_positions
         # the plant may be set back to an earlier point (_Checkpoint), the controller not
-        p_step, p_get, p_set = _loop_calls(p_slave, p_out, p_in, restored=True)
-        c_step, c_get, c_set = _loop_calls(c_slave, c_out, c_in, restored=False)
+        p_step, p_get, p_set = loop_calls(p_slave, p_out, p_in, restored=True)
+        c_step, c_get, c_set = loop_calls(c_slave, c_out, c_in, restored=False)
         stride = max(1, n // 100)
         checkpoint = _Checkpoint(plant, self._wiring, self.columns.index(CONTROL) + 1,
                                  host.locate_exits)
@@ -626,50 +620,6 @@ def _row_layout(recorded: tuple[int, ...] | None,
         return lambda p, c: (*p, *c)
     i1, i2, *kept = recorded
     return lambda p, c: (p[i1], p[i2], *c, *(p[i] for i in kept))
-
-
-def _loop_calls(slave: FMU2Slave | Fmi3Slave, outputs: list[int], inputs: list[int], *,
-                restored: bool) -> tuple[Callable[[float, float], None],
-                                         Callable[[], list[float]], Callable[..., None]]:
-    """The three calls of the loop on one instance: ``step(t, h)``, ``get()`` (the outputs),
-    ``set(*values)`` (the inputs), raising FMICallException as fmpy's do.
-
-    For FMI 2.0 they call the FMU's functions directly through the ctypes functions fmpy
-    loaded, on arrays made once: fmpy's wrappers build new ctypes arrays and check for a call
-    logger on every call, about 1 µs of the 3.7 µs of a call (measured), which is as much as
-    a native FMU's whole step. ``restored``: the instance may be set back to an earlier point,
-    so doStep does not promise otherwise (noSetFMUStatePriorToCurrentPoint). The FMI 3.0
-    adapter keeps fmpy's calls.
-    """
-    if not isinstance(slave, FMU2Slave):
-        return (slave.doStep, lambda: slave.getReal(outputs),
-                lambda *values: slave.setReal(inputs, list(values)))
-    dll, component = slave.dll, slave.component
-    do_step, get_real, set_real = dll.fmi2DoStep, dll.fmi2GetReal, dll.fmi2SetReal
-    no_set_prior = fmi2False if restored else fmi2True
-    out_refs, out_values = (fmi2ValueReference * len(outputs))(*outputs), \
-        (fmi2Real * len(outputs))()
-    in_refs, in_values = (fmi2ValueReference * len(inputs))(*inputs), (fmi2Real * len(inputs))()
-    out_count, in_count = len(outputs), len(inputs)
-
-    def step(t: float, h: float) -> None:
-        status = do_step(component, t, h, no_set_prior)
-        if status > fmi2Warning:
-            raise FMICallException("fmi2DoStep", status)
-
-    def get() -> list[float]:
-        status = get_real(component, out_refs, out_count, out_values)
-        if status > fmi2Warning:
-            raise FMICallException("fmi2GetReal", status)
-        return out_values[:]
-
-    def set_inputs(*values: float) -> None:
-        in_values[:] = values
-        status = set_real(component, in_refs, in_count, in_values)
-        if status > fmi2Warning:
-            raise FMICallException("fmi2SetReal", status)
-
-    return step, get, set_inputs
 
 
 def _failure(instance: _Instance, error: FMICallException, t: float,

@@ -16,18 +16,29 @@ import itertools
 from collections import deque
 from collections.abc import Callable, Mapping
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from fmpy import calloc, free
+from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (
+    FMU2Slave,
     fmi2CallbackAllocateMemoryTYPE,
     fmi2CallbackFreeMemoryTYPE,
     fmi2CallbackFunctions,
     fmi2CallbackLoggerTYPE,
+    fmi2False,
+    fmi2Real,
+    fmi2True,
+    fmi2ValueReference,
+    fmi2Warning,
 )
 
 from fiac.core.errors import FiacError
 from fiac.core.parameters import BY_NAME, PLANT, closest
 from fiac.package_data import models_dir
+
+if TYPE_CHECKING:
+    from fiac.engines.fmi3_slave import Fmi3Slave
 
 #: Where ``fiac build`` puts the FMUs: the installed package's, or the checkout's models/.
 MODELS_DIR = models_dir()
@@ -119,3 +130,47 @@ def split_parameters(parameters: Mapping[str, object] | None = None,
             raise CosimError(f"unknown parameter {name!r}{closest(name, list(BY_NAME))}")
         (plant if declared.fmu == PLANT else controller)[name] = value
     return plant, controller
+
+
+def loop_calls(slave: FMU2Slave | Fmi3Slave, outputs: list[int], inputs: list[int], *,
+                restored: bool) -> tuple[Callable[[float, float], None],
+                                         Callable[[], list[float]], Callable[..., None]]:
+    """The three calls of the loop on one instance: ``step(t, h)``, ``get()`` (the outputs),
+    ``set(*values)`` (the inputs), raising FMICallException as fmpy's do.
+
+    For FMI 2.0 they call the FMU's functions directly through the ctypes functions fmpy
+    loaded, on arrays made once: fmpy's wrappers build new ctypes arrays and check for a call
+    logger on every call, about 1 µs of the 3.7 µs of a call (measured), which is as much as
+    a native FMU's whole step. ``restored``: the instance may be set back to an earlier point,
+    so doStep does not promise otherwise (noSetFMUStatePriorToCurrentPoint). The FMI 3.0
+    adapter keeps fmpy's calls.
+    """
+    if not isinstance(slave, FMU2Slave):
+        return (slave.doStep, lambda: slave.getReal(outputs),
+                lambda *values: slave.setReal(inputs, list(values)))
+    dll, component = slave.dll, slave.component
+    do_step, get_real, set_real = dll.fmi2DoStep, dll.fmi2GetReal, dll.fmi2SetReal
+    no_set_prior = fmi2False if restored else fmi2True
+    out_refs, out_values = (fmi2ValueReference * len(outputs))(*outputs), \
+        (fmi2Real * len(outputs))()
+    in_refs, in_values = (fmi2ValueReference * len(inputs))(*inputs), (fmi2Real * len(inputs))()
+    out_count, in_count = len(outputs), len(inputs)
+
+    def step(t: float, h: float) -> None:
+        status = do_step(component, t, h, no_set_prior)
+        if status > fmi2Warning:
+            raise FMICallException("fmi2DoStep", status)
+
+    def get() -> list[float]:
+        status = get_real(component, out_refs, out_count, out_values)
+        if status > fmi2Warning:
+            raise FMICallException("fmi2GetReal", status)
+        return out_values[:]
+
+    def set_inputs(*values: float) -> None:
+        in_values[:] = values
+        status = set_real(component, in_refs, in_count, in_values)
+        if status > fmi2Warning:
+            raise FMICallException("fmi2SetReal", status)
+
+    return step, get, set_inputs
