@@ -1,6 +1,6 @@
 """Where the time of ``fiac tune`` goes, on the native FMI 2.0 FMUs, in one run.
 
-Usage: ``.venv/bin/python benchmarks/bench_tune.py [--trials 16] [--stop-time 5] [--repeats 3]
+Usage: ``.venv/bin/python benchmarks/bench_tune.py [--trials 64] [--stop-time 20] [--repeats 3]
 [--models models]`` (build the FMUs first with ``python build_fmu.py``). One trial is the three
 disturbance cases at 1 ms for ``--stop-time`` seconds each; every figure below is in
 microseconds per 1 ms step of that simulated work, so the rows add up and compare with the C
@@ -22,7 +22,12 @@ i. the coarse route (:mod:`fiac.engines.container`): the container FIACLoop.fmu 
    stepped through fmpy every ``--communication-step`` (1 ms inside), instance reused
    (fmi2Reset), the objectives from the controller's running monitors;
 j, k, l1, l2: f, g, h1, h2 on that route (``--communication-step``);
+m. the command on that route with ``--workers 1``: a local cluster of one worker that the
+   command starts (the issue's serial tuning), process start included;
 s. starting a local Dask cluster of 2 workers and connecting to it (once per study).
+
+Below the table: the command's fixed cost (k - j, in seconds: start, imports, the figures),
+and from it the number of trials from which the serial command is within 3x the C host.
 
 b, c, d, e, i are medians of ``--repeats``; the others single runs (minutes at the defaults).
 """
@@ -30,6 +35,7 @@ b, c, d, e, i are medians of ``--repeats``; the others single runs (minutes at t
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import platform
 import statistics
@@ -153,10 +159,10 @@ def measure(models: Path, trials: int, stop_time: float, repeats: int,
                    "--gains", "k1,k2,filter_tau", "--log", "k2,filter_tau", "--cases",
                    ",".join(map(str, CASES)), "--stop-time", str(stop_time), "--settle",
                    str(spec.settle), "--trials", str(trials), "--workers", "0"]
+        coarse_option = ["--communication-step", str(communication_step)]
         for study, serial, process, (one, two), option in (
                 (spec, "f", "g", ("h1", "h2"), []),
-                (coarse, "j", "k", ("l1", "l2"),
-                 ["--communication-step", str(communication_step)])):
+                (coarse, "j", "k", ("l1", "l2"), coarse_option)):
             clock = time.perf_counter()
             tune(study, folder / serial, trials, models=models, workers=0)
             r[serial] = (time.perf_counter() - clock) / total * 1e6
@@ -169,11 +175,16 @@ def measure(models: Path, trials: int, stop_time: float, repeats: int,
                 r[key] = study_on_cluster(study, folder / key, trials, models,
                                           workers) / total * 1e6
         clock = time.perf_counter()
+        one_worker = [*command[:-1], "1", *coarse_option, "--output-dir", str(folder / "m")]
+        subprocess.run(one_worker, check=True, cwd=ROOT)
+        r["m"] = (time.perf_counter() - clock) / total * 1e6
+        clock = time.perf_counter()
         with dask_client(None, 2) as client:
             client.wait_for_workers(2)
             r["s"] = (time.perf_counter() - clock) / total * 1e6
     r["h1_over_h2"] = r["h1"] / r["h2"]
     r["l1_over_l2"] = r["l1"] / r["l2"]
+    r["fixed_seconds"] = (r["k"] - r["j"]) * total / 1e6
     return r
 
 
@@ -192,6 +203,7 @@ ROWS = (
     ("k", "`fiac tune --workers 0 --communication-step` as a new process"),
     ("l1", "coarse study on 1 Dask worker (cluster started before)"),
     ("l2", "coarse study on 2 Dask workers (cluster started before)"),
+    ("m", "`fiac tune --workers 1 --communication-step` as a new process"),
     ("s", "starting a local cluster of 2 workers"),
 )
 
@@ -208,14 +220,28 @@ def table(r: dict[str, float], trials: int, stop_time: float,
               for key, label in ROWS]
     lines += ["", f"speed-up of the second Dask worker h1/h2 = {r['h1_over_h2']:.2f}, "
                   f"l1/l2 = {r['l1_over_l2']:.2f} (goal >= 1.7); serial command / C host "
-                  f"g/a = {r['g'] / r['a']:.1f}, k/a = {r['k'] / r['a']:.1f} (goal <= 3)"]
+                  f"g/a = {r['g'] / r['a']:.1f}, k/a = {r['k'] / r['a']:.1f}, "
+                  f"m/a = {r['m'] / r['a']:.1f} (goal <= 3)",
+              f"fixed cost of the command (k - j): {r['fixed_seconds']:.2f} s; "
+              + break_even(r, stop_time)]
     return "\n".join(lines)
+
+
+def break_even(r: dict[str, float], stop_time: float) -> str:
+    """From how many trials the serial coarse command (j per step, plus the fixed cost) is
+    within 3x the C host (a per step)."""
+    steps_per_trial = round(stop_time / STEP) * len(CASES)
+    margin = (3 * r["a"] - r["j"]) * steps_per_trial / 1e6  # seconds per trial
+    if margin <= 0:
+        return "the coarse study alone is above 3x the C host"
+    return (f"k within 3x the C host from {math.ceil(r['fixed_seconds'] / margin)} trials "
+            f"of this size on")
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--trials", type=int, default=16)
-    parser.add_argument("--stop-time", type=float, default=5.0)
+    parser.add_argument("--trials", type=int, default=64)
+    parser.add_argument("--stop-time", type=float, default=20.0)
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--communication-step", type=float, default=0.1)
     parser.add_argument("--models", type=Path, default=ROOT / "models" / "native" / "2.0",
