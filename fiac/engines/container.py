@@ -33,7 +33,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave, defaultCallbacks, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 
 from fiac.core.parameters import BY_NAME, Value
-from fiac.engines.fmus import loop_calls
+from fiac.engines.fmus import address, loop_calls
 from fiac.engines.result import SimulationResult, communication_points, result_dtype
 from fiac.violations import logged_exit
 
@@ -147,11 +147,14 @@ class MonitoredLoop:
             self.slave.setupExperiment(startTime=0.0, stopTime=stop_time)
             self.slave.enterInitializationMode()
             self.slave.exitInitializationMode()
-            rows[0, 0], rows[0, 1:] = 0.0, self._get()
+            outputs, stride = address(rows, 0, 1), rows.strides[0]  # the outputs of row 0
+            rows[0, 0] = 0.0
+            self._get(outputs)
             reached = 1
             for start, end in itertools.pairwise(points):
                 self._step(start, end - start)
-                rows[reached, 0], rows[reached, 1:] = end, self._get()
+                rows[reached, 0] = end
+                self._get(outputs + reached * stride)  # the outputs, into their row
                 reached += 1
         except FMICallException as error:
             last = rows[reached - 1, 0] if reached else 0.0

@@ -28,6 +28,7 @@ import tempfile
 import time
 import weakref
 from collections.abc import Callable, Mapping
+from ctypes import addressof, c_double, sizeof
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import TracebackType
@@ -52,6 +53,7 @@ from fiac.engines.fmus import (
     CosimError,
     LogRecord,
     Progress,
+    address,
     fmu_paths,
     loop_calls,
     status_label,
@@ -469,7 +471,8 @@ class CoSimulation:
         plant, controller = instances[PLANT], instances[CONTROLLER]
         data = np.zeros(n + 1, dtype=result_dtype(self.columns))
         rows = data.view(np.float64).reshape(n + 1, 1 + len(self.columns))
-        row = _row_layout(self._recorded)
+        rows[1:, 0] = times[1:]  # t0 + k·h as the loop computes it; row 0 keeps t0 itself
+        rows[0, 0] = start_time
 
         p_slave, c_slave = plant.slave, controller.slave
         p_out, c_out = plant.fmu.output_refs, controller.fmu.output_refs
@@ -479,7 +482,24 @@ class CoSimulation:
         # the plant may be set back to an earlier point (_Checkpoint), the controller not
         p_step, p_get, p_set = loop_calls(p_slave, p_out, p_in, restored=True)
         c_step, c_get, c_set = loop_calls(c_slave, c_out, c_in, restored=False)
-        stride = max(1, n // 100)
+        # The FMUs exchange their values through memory laid out as a row of fiac's result
+        # (time, the plant's outputs, the controller's outputs): the plant writes its outputs
+        # at p_at, the controller reads x1, x2 from x_at and writes its outputs at c_at, the
+        # plant reads u from u_at (offsets in bytes). For fiac's plant measured alone (the common
+        # case) that memory is the result's row of the communication point, from base, stride
+        # bytes a row: nothing is copied. Otherwise it is the one row of a _Relay, which
+        # computes the controller's inputs and records each row in Python.
+        width = sizeof(c_double)
+        p_at, c_at = width, width * (1 + len(p_out))
+        u_at = c_at + width * iu
+        relay = None
+        if plain and i2 == i1 + 1:
+            base, stride, x_at = address(rows), rows.strides[0], width * (1 + i1)
+        else:
+            relay = _Relay(len(p_out), len(c_out), len(c_in), (i1, i2), measure,
+                           self._recorded, rows)
+            base, stride, x_at = addressof(relay.block), 0, relay.inputs_at
+        stride_points = max(1, n // 100)
         checkpoint = _Checkpoint(plant, self._wiring, self.columns.index(CONTROL) + 1,
                                  host.locate_exits)
 
@@ -496,35 +516,38 @@ class CoSimulation:
             who = plant
             p_slave.exitInitializationMode()
             plant.state = "stepping"
-            p = p_get()
+            p_get(base + p_at)
             who = controller
-            c_set(*(p[i1], p[i2]) if measure is None else measure(0, p))
+            if relay is not None:
+                relay.measure(0)
+            c_set(base + x_at)
             c_slave.exitInitializationMode()
             controller.state = "stepping"
-            c = c_get()
+            c_get(base + c_at)
             who = plant
-            p_set(c[iu])
-            rows[0] = (start_time, *p, *c) if plain else (start_time, *row(p, c))
+            p_set(base + u_at)
+            if relay is not None:
+                relay.record(0)
             stepping = True
-            for first in range(0, n, stride):
-                last = min(n, first + stride)
+            for first in range(0, n, stride_points):
+                last = min(n, first + stride_points)
                 checkpoint.take(first)
                 for k in range(first, last):
                     t = start_time + k * step_size
+                    at = base + (k + 1) * stride  # the values of communication point k + 1
                     who = plant
                     p_step(t, step_size)
-                    p = p_get()
+                    p_get(at + p_at)
                     who = controller
-                    if measure is None:  # the measurement alone: inline, the hot path
-                        c_set(p[i1], p[i2])
-                    else:
-                        c_set(*measure(k + 1, p))
+                    if relay is not None:
+                        relay.measure(k + 1)
+                    c_set(at + x_at)
                     c_step(t, step_size)
-                    c = c_get()
+                    c_get(at + c_at)
                     who = plant
-                    p_set(c[iu])
-                    t_next = start_time + (k + 1) * step_size
-                    rows[k + 1] = (t_next, *p, *c) if plain else (t_next, *row(p, c))
+                    p_set(at + u_at)
+                    if relay is not None:
+                        relay.record(k + 1)
                 if progress is not None:
                     progress(last / n)
                 if pressed():
@@ -611,15 +634,49 @@ class _HostInputs:
         return (x1, x2, *self.table[j], f)
 
 
-def _row_layout(recorded: tuple[int, ...] | None,
-                ) -> Callable[[list[float], list[float]], tuple[float, ...]]:
-    """What a row records from the plant's outputs ``p`` and the controller's ``c``: all of
-    both (fiac's plant, ``recorded`` None), or x1, x2, the controller's outputs and the plant's
-    outputs at the positions ``recorded[2:]``."""
-    if recorded is None:
-        return lambda p, c: (*p, *c)
-    i1, i2, *kept = recorded
-    return lambda p, c: (p[i1], p[i2], *c, *(p[i] for i in kept))
+class _Relay:
+    """The loop's values when the result's row cannot be the memory the FMUs exchange
+    through (host signals, a plant of the user's own): a ctypes array laid out as fiac's
+    result row, followed by the controller's inputs (at byte offset ``inputs_at``).
+
+    :meth:`measure` sets the controller's inputs at communication point ``j`` from the plant's
+    outputs ``p`` there: x1 and x2 (at ``positions`` in ``p``), or ``measure(j, p)``.
+    :meth:`record` writes the row of ``j`` into ``rows`` (all but the time): all outputs of
+    both FMUs (fiac's plant, ``recorded`` None), or x1, x2, the controller's outputs and the
+    plant's outputs at the positions ``recorded[2:]``.
+    """
+
+    def __init__(self, plant_outputs: int, controller_outputs: int, inputs: int,
+                 positions: tuple[int, int],
+                 measure: Callable[[int, list[float]], tuple[float, ...]] | None,
+                 recorded: tuple[int, ...] | None, rows: np.ndarray) -> None:
+        self.plant = slice(1, 1 + plant_outputs)
+        self.controller = slice(self.plant.stop, self.plant.stop + controller_outputs)
+        self.inputs = slice(self.controller.stop, self.controller.stop + inputs)
+        self.block = (c_double * self.inputs.stop)()
+        self.inputs_at = sizeof(c_double) * self.inputs.start
+        self.positions = positions
+        self.measure_inputs = measure
+        self.recorded = recorded
+        self.rows = rows
+
+    def measure(self, j: int) -> None:
+        """Set the controller's inputs of communication point ``j``."""
+        p = self.block[self.plant]
+        if self.measure_inputs is None:
+            i1, i2 = self.positions
+            self.block[self.inputs] = (p[i1], p[i2])
+        else:
+            self.block[self.inputs] = self.measure_inputs(j, p)
+
+    def record(self, j: int) -> None:
+        """Record the row of communication point ``j`` (all but its time)."""
+        p, c = self.block[self.plant], self.block[self.controller]
+        if self.recorded is None:
+            self.rows[j, 1:] = (*p, *c)
+        else:
+            i1, i2, *kept = self.recorded
+            self.rows[j, 1:] = (p[i1], p[i2], *c, *(p[i] for i in kept))
 
 
 def _failure(instance: _Instance, error: FMICallException, t: float,

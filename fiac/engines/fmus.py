@@ -15,9 +15,11 @@ from __future__ import annotations
 import itertools
 from collections import deque
 from collections.abc import Callable, Mapping
+from ctypes import CFUNCTYPE, POINTER, c_int, c_size_t, c_void_p, cast
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+import numpy as np
 from fmpy import calloc, free
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (
@@ -132,45 +134,68 @@ def split_parameters(parameters: Mapping[str, object] | None = None,
     return plant, controller
 
 
-def loop_calls(slave: FMU2Slave | Fmi3Slave, outputs: list[int], inputs: list[int], *,
-                restored: bool) -> tuple[Callable[[float, float], None],
-                                         Callable[[], list[float]], Callable[..., None]]:
-    """The three calls of the loop on one instance: ``step(t, h)``, ``get()`` (the outputs),
-    ``set(*values)`` (the inputs), raising FMICallException as fmpy's do.
+#: fmi2GetReal and fmi2SetReal as the loop calls them: the values by their address in memory
+#: (in a row of a result array, see :func:`address`), not in a ctypes array.
+_REALS_AT = CFUNCTYPE(c_int, c_void_p, POINTER(fmi2ValueReference), c_size_t, c_void_p)
 
-    For FMI 2.0 they call the FMU's functions directly through the ctypes functions fmpy
-    loaded, on arrays made once: fmpy's wrappers build new ctypes arrays and check for a call
-    logger on every call, about 1 µs of the 3.7 µs of a call (measured), which is as much as
-    a native FMU's whole step. ``restored``: the instance may be set back to an earlier point,
-    so doStep does not promise otherwise (noSetFMUStatePriorToCurrentPoint). The FMI 3.0
-    adapter keeps fmpy's calls.
+
+def address(rows: np.ndarray, k: int = 0, column: int = 0) -> int:
+    """Where ``rows[k, column]`` is in memory, for :func:`loop_calls` (``rows``: a C-contiguous
+    2-d float64 array, which must outlive the calls that use the address)."""
+    if rows.dtype != np.float64 or rows.ndim != 2 or not rows.flags.c_contiguous:
+        raise ValueError("the loop reads and writes C-contiguous 2-d float64 arrays only")
+    if not (0 <= k < rows.shape[0] and 0 <= column < rows.shape[1]):
+        raise IndexError(f"no element [{k}, {column}] in an array of shape {rows.shape}")
+    return rows.ctypes.data + k * rows.strides[0] + column * rows.strides[1]
+
+
+def loop_calls(slave: FMU2Slave | Fmi3Slave, outputs: list[int], inputs: list[int], *,
+               restored: bool) -> tuple[Callable[[float, float], None],
+                                        Callable[[int], None], Callable[[int], None]]:
+    """The three calls of the loop on one instance: ``step(t, h)``; ``get(at)``, which writes
+    the outputs to consecutive float64s in memory from the address ``at`` on (a row of the
+    result, from :func:`address`); ``set(at)``, which sets the inputs to the consecutive
+    float64s at ``at``. They raise FMICallException as fmpy's do.
+
+    So the FMUs write a communication point's outputs straight into its row of the result and
+    read their inputs from it: no Python float, list or tuple is made per call. For FMI 2.0
+    they call the FMU's functions directly through the ctypes functions fmpy loaded (fmpy's
+    wrappers build new ctypes arrays and check for a call logger on every call, about 1 µs of
+    the 3.7 µs of a call, measured, which is as much as a native FMU's whole step).
+    ``restored``: the instance may be set back to an earlier point, so doStep does not promise
+    otherwise (noSetFMUStatePriorToCurrentPoint). The FMI 3.0 adapter keeps fmpy's calls.
     """
-    if not isinstance(slave, FMU2Slave):
-        return (slave.doStep, lambda: slave.getReal(outputs),
-                lambda *values: slave.setReal(inputs, list(values)))
-    dll, component = slave.dll, slave.component
-    do_step, get_real, set_real = dll.fmi2DoStep, dll.fmi2GetReal, dll.fmi2SetReal
-    no_set_prior = fmi2False if restored else fmi2True
-    out_refs, out_values = (fmi2ValueReference * len(outputs))(*outputs), \
-        (fmi2Real * len(outputs))()
-    in_refs, in_values = (fmi2ValueReference * len(inputs))(*inputs), (fmi2Real * len(inputs))()
     out_count, in_count = len(outputs), len(inputs)
+    if not isinstance(slave, FMU2Slave):
+        def get_fmi3(at: int) -> None:
+            (fmi2Real * out_count).from_address(at)[:] = slave.getReal(outputs)
+
+        def set_fmi3(at: int) -> None:
+            slave.setReal(inputs, (fmi2Real * in_count).from_address(at)[:])
+
+        return slave.doStep, get_fmi3, set_fmi3
+    dll, component = slave.dll, slave.component
+    do_step = dll.fmi2DoStep
+    get_real, set_real = (_REALS_AT(cast(function, c_void_p).value)
+                          for function in (dll.fmi2GetReal, dll.fmi2SetReal))
+    no_set_prior = fmi2False if restored else fmi2True
+    out_refs = (fmi2ValueReference * out_count)(*outputs)
+    in_refs = (fmi2ValueReference * in_count)(*inputs)
+    warning = fmi2Warning
 
     def step(t: float, h: float) -> None:
         status = do_step(component, t, h, no_set_prior)
-        if status > fmi2Warning:
+        if status > warning:
             raise FMICallException("fmi2DoStep", status)
 
-    def get() -> list[float]:
-        status = get_real(component, out_refs, out_count, out_values)
-        if status > fmi2Warning:
+    def get(at: int) -> None:
+        status = get_real(component, out_refs, out_count, at)
+        if status > warning:
             raise FMICallException("fmi2GetReal", status)
-        return out_values[:]
 
-    def set_inputs(*values: float) -> None:
-        in_values[:] = values
-        status = set_real(component, in_refs, in_count, in_values)
-        if status > fmi2Warning:
+    def set_inputs(at: int) -> None:
+        status = set_real(component, in_refs, in_count, at)
+        if status > warning:
             raise FMICallException("fmi2SetReal", status)
 
     return step, get, set_inputs
