@@ -15,7 +15,7 @@ from __future__ import annotations
 import itertools
 from collections import deque
 from collections.abc import Callable, Mapping
-from ctypes import CFUNCTYPE, POINTER, c_int, c_size_t, c_void_p, cast
+from ctypes import CFUNCTYPE, c_int, c_size_t, c_void_p, cast
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -24,6 +24,7 @@ from fmpy import calloc, free
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (
     FMU2Slave,
+    fmi2Boolean,
     fmi2CallbackAllocateMemoryTYPE,
     fmi2CallbackFreeMemoryTYPE,
     fmi2CallbackFunctions,
@@ -134,9 +135,9 @@ def split_parameters(parameters: Mapping[str, object] | None = None,
     return plant, controller
 
 
-#: fmi2GetReal and fmi2SetReal as the loop calls them: the values by their address in memory
-#: (in a row of a result array, see :func:`address`), not in a ctypes array.
-_REALS_AT = CFUNCTYPE(c_int, c_void_p, POINTER(fmi2ValueReference), c_size_t, c_void_p)
+#: fmi2GetReal and fmi2SetReal as the loop calls them: the value references and the values by
+#: their addresses in memory (the values in a row of a result array, see :func:`address`).
+_REALS_AT = CFUNCTYPE(c_int, c_void_p, c_void_p, c_size_t, c_void_p)
 
 
 def address(rows: np.ndarray, k: int = 0, column: int = 0) -> int:
@@ -174,13 +175,17 @@ def loop_calls(slave: FMU2Slave | Fmi3Slave, outputs: list[int], inputs: list[in
             slave.setReal(inputs, (fmi2Real * in_count).from_address(at)[:])
 
         return slave.doStep, get_fmi3, set_fmi3
-    dll, component = slave.dll, slave.component
+    dll = slave.dll
     do_step = dll.fmi2DoStep
     get_real, set_real = (_REALS_AT(cast(function, c_void_p).value)
                           for function in (dll.fmi2GetReal, dll.fmi2SetReal))
-    no_set_prior = fmi2False if restored else fmi2True
-    out_refs = (fmi2ValueReference * out_count)(*outputs)
-    in_refs = (fmi2ValueReference * in_count)(*inputs)
+    # The arguments that stay the same, converted to C once (a third of a call's cost); a
+    # pointer made by cast keeps the array it points to alive.
+    component = c_void_p(slave.component)
+    no_set_prior = fmi2Boolean(fmi2False if restored else fmi2True)
+    out_at = cast((fmi2ValueReference * out_count)(*outputs), c_void_p)
+    in_at = cast((fmi2ValueReference * in_count)(*inputs), c_void_p)
+    out_size, in_size = c_size_t(out_count), c_size_t(in_count)
     warning = fmi2Warning
 
     def step(t: float, h: float) -> None:
@@ -189,12 +194,12 @@ def loop_calls(slave: FMU2Slave | Fmi3Slave, outputs: list[int], inputs: list[in
             raise FMICallException("fmi2DoStep", status)
 
     def get(at: int) -> None:
-        status = get_real(component, out_refs, out_count, at)
+        status = get_real(component, out_at, out_size, at)
         if status > warning:
             raise FMICallException("fmi2GetReal", status)
 
     def set_inputs(at: int) -> None:
-        status = set_real(component, in_refs, in_count, at)
+        status = set_real(component, in_at, in_size, at)
         if status > warning:
             raise FMICallException("fmi2SetReal", status)
 
