@@ -486,20 +486,20 @@ class CoSimulation:
         # (time, the plant's outputs, the controller's outputs): the plant writes its outputs
         # at p_at, the controller reads x1, x2 from x_at and writes its outputs at c_at, the
         # plant reads u from u_at (offsets in bytes). For fiac's plant measured alone (the common
-        # case) that memory is the result's row of the communication point, from base, stride
-        # bytes a row: nothing is copied. Otherwise it is the one row of a _Relay, which
+        # case) that memory is the result's row of the communication point (from base on,
+        # row_bytes a row): nothing is copied. Otherwise it is the one row of a _Relay, which
         # computes the controller's inputs and records each row in Python.
         width = sizeof(c_double)
         p_at, c_at = width, width * (1 + len(p_out))
         u_at = c_at + width * iu
         relay = None
         if plain and i2 == i1 + 1:
-            base, stride, x_at = address(rows), rows.strides[0], width * (1 + i1)
+            base, row_bytes, x_at = address(rows), rows.strides[0], width * (1 + i1)
         else:
             relay = _Relay(len(p_out), len(c_out), len(c_in), (i1, i2), measure,
                            self._recorded, rows)
-            base, stride, x_at = addressof(relay.block), 0, relay.inputs_at
-        stride_points = max(1, n // 100)
+            base, row_bytes, x_at = addressof(relay.block), 0, relay.inputs_at
+        stride = max(1, n // 100)
         checkpoint = _Checkpoint(plant, self._wiring, self.columns.index(CONTROL) + 1,
                                  host.locate_exits)
 
@@ -529,12 +529,12 @@ class CoSimulation:
             if relay is not None:
                 relay.record(0)
             stepping = True
-            for first in range(0, n, stride_points):
-                last = min(n, first + stride_points)
+            for first in range(0, n, stride):
+                last = min(n, first + stride)
                 checkpoint.take(first)
                 for k in range(first, last):
                     t = start_time + k * step_size
-                    at = base + (k + 1) * stride  # the values of communication point k + 1
+                    at = base + (k + 1) * row_bytes  # the values of communication point k + 1
                     who = plant
                     p_step(t, step_size)
                     p_get(at + p_at)
