@@ -6,6 +6,7 @@ runs); the full-length runs are computed once and cached by the ``runs`` fixture
 
 from __future__ import annotations
 
+import ctypes
 import itertools
 import math
 import subprocess
@@ -21,7 +22,7 @@ from fmpy.util import read_csv, write_csv
 from fiac.analysis import band_margins
 from fiac.core.parameters import BY_NAME, CONTROLLER, PLANT, resolve
 from fiac.engines.cosim import CoSimulation, simulate
-from fiac.engines.fmus import CosimError, split_parameters
+from fiac.engines.fmus import CosimError, address, split_parameters
 from fiac.engines.inprocess import simulate_sampled
 from fiac.engines.result import COLUMNS, SimulationResult
 
@@ -355,3 +356,20 @@ def test_log_messages_with_percent_signs_arrive_unchanged(fmu_paths, harness) ->
         slave.log("100% %s %d %n", status.warning)
         plant.slave.getReal([0])  # the queue is flushed after a call
         assert plant.log[-1][1:] == (1, f"FIACPlant {plant.name}: 100% %s %d %n")
+
+
+def test_the_loop_addresses_are_those_of_the_rows_elements() -> None:
+    """The FMUs write into the result's rows by address: a double written at
+    ``address(rows, k, column)`` lands in ``rows[k, column]``, and arrays the loop cannot
+    write into safely (not float64, not C-contiguous, the element outside) are refused."""
+    rows = np.zeros((4, 5))
+    for k, column in ((0, 0), (2, 3), (3, 4)):
+        ctypes.c_double.from_address(address(rows, k, column)).value = 10.0 * k + column
+        assert rows[k, column] == 10.0 * k + column
+    assert np.count_nonzero(rows) == 2  # (0, 0) received 0.0
+    with pytest.raises(ValueError, match="C-contiguous 2-d float64"):
+        address(rows[:, 1:])
+    with pytest.raises(ValueError, match="C-contiguous 2-d float64"):
+        address(rows.astype(np.float32))
+    with pytest.raises(IndexError, match=r"no element \[4, 0\]"):
+        address(rows, 4, 0)
