@@ -16,8 +16,9 @@ f. a whole serial study in this process (``fiac.study.tune.tune``, ``workers=0``
 g. the command ``fiac tune --workers 0`` as a new process: start, imports, Optuna, the study
    and its outputs (figures included);
 h. the same study on a local Dask cluster of 1 and of 2 workers (h1, h2), each cluster
-   started before the clock (its start is row s): h1 / h2 is the speed-up of the second
-   worker;
+   started (row s) and its workers warmed (rows wh2, wl2: one trial on each worker, so it has
+   imported fiac and made the instances it keeps) before the clock: h1 / h2 is the speed-up
+   of the second worker in the study's steady state;
 i. the coarse route (:mod:`fiac.engines.container`): the container FIACLoop.fmu of the native pair
    stepped through fmpy every ``--communication-step`` (1 ms inside), instance reused
    (fmi2Reset), the objectives from the controller's running monitors;
@@ -55,8 +56,16 @@ from bench_cosim import c_programs  # noqa: E402
 from fiac.build.container import CONTAINER_NAME  # noqa: E402
 from fiac.engines.container import MonitoredLoop  # noqa: E402
 from fiac.engines.cosim import CoSimulation  # noqa: E402
-from fiac.study.sweep.execution import dask_client  # noqa: E402
-from fiac.study.tune import build_spec, close_cached, objectives, study_storage, tune  # noqa: E402
+from fiac.study.sweep.execution import FmuFiles, dask_client  # noqa: E402
+from fiac.study.tune import (  # noqa: E402
+    build_spec,
+    close_cached,
+    objectives,
+    run_trials,
+    study_storage,
+    tune,
+    with_container,
+)
 
 STEP = 1e-3
 CASES = (1, 2, 3)
@@ -109,14 +118,26 @@ def optuna_seconds(spec: object, trials: int, folder: Path) -> float:
     return (time.perf_counter() - clock) / trials
 
 
+def warm_worker(files: object, spec: object) -> None:
+    """On a worker: one trial of the default setting, so the worker has imported fiac and
+    made the instances it keeps (run by ``client.run`` on every worker)."""
+    run_trials(files, "fiac", spec, [(0, spec.setting(spec.default_setting()))])  # type: ignore[attr-defined]
+
+
 def study_on_cluster(spec: object, directory: Path, trials: int, models: Path,
-                     workers: int) -> float:
-    """Seconds of ``spec``'s study on a local cluster of ``workers`` started beforehand."""
+                     workers: int) -> tuple[float, float]:
+    """Seconds of ``spec``'s study on a local cluster of ``workers`` started beforehand, and
+    of warming its workers (:func:`warm_worker`) before the clock."""
+    files = FmuFiles.read(models)
+    warmed = with_container(spec, "native", 2, models)  # type: ignore[arg-type]
     with dask_client(None, workers) as client:
         client.wait_for_workers(workers)
         clock = time.perf_counter()
+        client.run(warm_worker, files, warmed)
+        warm = time.perf_counter() - clock
+        clock = time.perf_counter()
         tune(spec, directory, trials, models=models, scheduler=client.scheduler.address)
-        return time.perf_counter() - clock
+        return time.perf_counter() - clock, warm
 
 
 def measure(models: Path, trials: int, stop_time: float, repeats: int,
@@ -172,8 +193,9 @@ def measure(models: Path, trials: int, stop_time: float, repeats: int,
                            check=True, cwd=ROOT)
             r[process] = (time.perf_counter() - clock) / total * 1e6
             for key, workers in ((one, 1), (two, 2)):
-                r[key] = study_on_cluster(study, folder / key, trials, models,
-                                          workers) / total * 1e6
+                seconds, warm = study_on_cluster(study, folder / key, trials, models, workers)
+                r[key] = seconds / total * 1e6
+                r[f"w{key}"] = warm / total * 1e6
         clock = time.perf_counter()
         one_worker = [*command[:-1], "1", *coarse_option, "--output-dir", str(folder / "m")]
         subprocess.run(one_worker, check=True, cwd=ROOT)
@@ -196,15 +218,17 @@ ROWS = (
     ("e", "Optuna ask/suggest/tell with its journal file, per trial"),
     ("f", "serial study in this process (no figures)"),
     ("g", "`fiac tune --workers 0` as a new process"),
-    ("h1", "study on 1 Dask worker (cluster started before)"),
-    ("h2", "study on 2 Dask workers (cluster started before)"),
+    ("h1", "study on 1 Dask worker (cluster started and warmed before)"),
+    ("h2", "study on 2 Dask workers (cluster started and warmed before)"),
     ("i", "container via fmpy, communicating coarsely, instance reset"),
     ("j", "serial study in this process, coarse route (no figures)"),
     ("k", "`fiac tune --workers 0 --communication-step` as a new process"),
-    ("l1", "coarse study on 1 Dask worker (cluster started before)"),
-    ("l2", "coarse study on 2 Dask workers (cluster started before)"),
+    ("l1", "coarse study on 1 Dask worker (cluster started and warmed before)"),
+    ("l2", "coarse study on 2 Dask workers (cluster started and warmed before)"),
     ("m", "`fiac tune --workers 1 --communication-step` as a new process"),
     ("s", "starting a local cluster of 2 workers"),
+    ("wh2", "warming the 2 workers of h2 (a first trial on each, once per study)"),
+    ("wl2", "warming the 2 workers of l2 (a first trial on each, once per study)"),
 )
 
 
