@@ -267,6 +267,8 @@ def test_margin_below_the_minimum_is_infeasible(models: Path, tmp_path: Path,
     (["--gains", "k1", "--objectives", "tracking,efort"], "did you mean effort?"),
     (["--gains", "k1", "--set", "k1=3"], "k1 is tuned"),
     (["--gains", "k1", "--cases", "1,4"], "4 is not a disturbance case"),
+    (["--gains", "k1", "--settle", "0.5"],
+     "--settle 0.5: expected a time from 0 to less than the stop time 0.5 s"),
 ])
 def test_bad_input_is_one_line_before_anything_runs(
         options: list[str], message: str, tmp_path: Path,

@@ -438,8 +438,10 @@ class TuneSpec:
         except ValueError as error:
             raise SettingsError(str(error)) from None
         if not (math.isfinite(self.settle) and 0 <= self.settle < self.stop_time):
-            raise SettingsError(f"--settle {show(self.settle)}: expected a time from 0 up to "
-                                f"the stop time {show(self.stop_time)} s")
+            raise SettingsError(f"--settle {show(self.settle)}: expected a time from 0 to less "
+                                f"than the stop time {show(self.stop_time)} s (tracking counts "
+                                "from t >= settle: give a smaller --settle or a longer "
+                                "--stop-time)")
         if not (math.isfinite(self.min_margin) and -1 < self.min_margin < 0.5):
             raise SettingsError(f"--min-margin {show(self.min_margin)}: expected a fraction "
                                 "of the band width below 0.5")
