@@ -162,12 +162,16 @@ def bar_chart(result: SensitivityResult, path: Path) -> Path:
                   yerr=[index[n]["mu_star_conf"] for n in names], capsize=3, label="mu*")
         panel.bar(position + 0.2, [index[n]["sigma"] for n in names], 0.4, color="tab:gray",
                   label="sigma")
+        if not any(index[n]["mu_star"] or index[n]["sigma"] for n in names):
+            panel.text(0.5, 0.75, "no effect:\nevery elementary effect is 0",
+                       transform=panel.transAxes, ha="center", va="center", color="0.4")
         panel.set_xticks(position, names, rotation=30, ha="right")
         panel.set_title(OBJECTIVE_LABELS[objective].split(":")[0], fontsize="medium")
         panel.grid(True, axis="y", alpha=0.3)
     axes[0][0].set_ylabel("elementary effect (objective's units)")
     axes[0][0].legend(fontsize="small")
-    figure.suptitle(f"Morris elementary effects, {len(result.points)} runs over "
-                    f"{len(result.spec.scenarios)} scenarios ({result.stopped} stopped early)",
+    scenarios = len(result.spec.scenarios)
+    figure.suptitle(f"Morris elementary effects, {len(result.points)} runs over {scenarios} "
+                    f"scenario{'s' if scenarios != 1 else ''} ({result.stopped} stopped early)",
                     fontsize="medium")
     return save_figure(figure, path)
