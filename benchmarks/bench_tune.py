@@ -179,7 +179,7 @@ def measure(models: Path, trials: int, stop_time: float, repeats: int,
         command = [sys.executable, "-m", "fiac.cli", "tune", "-q", "--models", str(models),
                    "--gains", "k1,k2,filter_tau", "--log", "k2,filter_tau", "--cases",
                    ",".join(map(str, CASES)), "--stop-time", str(stop_time), "--settle",
-                   str(spec.settle), "--trials", str(trials), "--workers", "0"]
+                   str(spec.settle), "--trials", str(trials)]
         coarse_option = ["--communication-step", str(communication_step)]
         for study, serial, process, (one, two), option in (
                 (spec, "f", "g", ("h1", "h2"), []),
@@ -189,7 +189,8 @@ def measure(models: Path, trials: int, stop_time: float, repeats: int,
             r[serial] = (time.perf_counter() - clock) / total * 1e6
             close_cached()
             clock = time.perf_counter()
-            subprocess.run([*command, *option, "--output-dir", str(folder / process)],
+            subprocess.run([*command, "--workers", "0", *option, "--output-dir",
+                            str(folder / process)],
                            check=True, cwd=ROOT)
             r[process] = (time.perf_counter() - clock) / total * 1e6
             for key, workers in ((one, 1), (two, 2)):
@@ -197,7 +198,8 @@ def measure(models: Path, trials: int, stop_time: float, repeats: int,
                 r[key] = seconds / total * 1e6
                 r[f"w{key}"] = warm / total * 1e6
         clock = time.perf_counter()
-        one_worker = [*command[:-1], "1", *coarse_option, "--output-dir", str(folder / "m")]
+        one_worker = [*command, "--workers", "1", *coarse_option, "--output-dir",
+                      str(folder / "m")]
         subprocess.run(one_worker, check=True, cwd=ROOT)
         r["m"] = (time.perf_counter() - clock) / total * 1e6
         clock = time.perf_counter()

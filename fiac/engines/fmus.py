@@ -1,5 +1,6 @@
 """What the masters share about FMUs: where they are, the errors a master raises, FMI's status
-codes, the process-wide logger and the split of a flat parameter mapping by FMU.
+codes, the process-wide logger, the split of a flat parameter mapping by FMU, and the direct
+calls of the loop (:func:`loop_calls`, for the fiac master and the container engine).
 
 Logging: the instances log to one process-wide callback structure (:data:`LOG`) that sorts
 the messages by instance name. It does not go through fmpy's ``addLoggerProxy``: that proxy
